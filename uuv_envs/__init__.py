@@ -1,0 +1,27 @@
+"""Gymnasium environments and a compiled, faithful 6-DOF VITA-1 simulator for PID auto-tuning."""
+
+from uuv_envs.gains import DOFS, GAIN_LABELS, MANUAL_GAINS, SEARCH_BOX, search_box
+from uuv_envs.params import PlantConfig, ThrusterParams, VehicleParams
+from uuv_envs.simulation import Episode, EpisodeBatch, StepMetrics, Trail, simulate, simulate_batch
+from uuv_envs.tasks import PAPER_WAYPOINTS, SquareTask, StepTask
+
+__all__ = [
+    "DOFS",
+    "GAIN_LABELS",
+    "MANUAL_GAINS",
+    "SEARCH_BOX",
+    "PAPER_WAYPOINTS",
+    "search_box",
+    "PlantConfig",
+    "ThrusterParams",
+    "VehicleParams",
+    "StepTask",
+    "SquareTask",
+    "Episode",
+    "EpisodeBatch",
+    "StepMetrics",
+    "Trail",
+    "simulate",
+    "simulate_batch",
+]
+__version__ = "0.1.0"

@@ -1,0 +1,129 @@
+"""Argument checks that raise errors in the scikit-learn form.
+
+"The 'kp' parameter of PIDGains must be a float in the range [0, inf). Got -1.0 instead."
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import numbers
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+
+__all__ = ["check_real", "check_vector", "check_choice", "did_you_mean", "as_gain_array"]
+
+
+def _range_text(low: float | None, high: float | None, low_open: bool) -> str:
+    left = "(" if low is None or low_open else "["
+    lo = "-inf" if low is None else f"{low:g}"
+    hi = "inf" if high is None else f"{high:g}"
+    return f"in the range {left}{lo}, {hi}{')' if high is None else ']'}"
+
+
+def check_real(
+    value: object,
+    name: str,
+    owner: str,
+    *,
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = False,
+    allow_inf: bool = False,
+) -> float:
+    """Check that ``value`` is a real number inside the given range and return it as float."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"The {name!r} parameter of {owner} must be a real number. Got {value!r} instead.")
+    v = float(value)
+    ok = not math.isnan(v) and (allow_inf or math.isfinite(v))
+    if ok and low is not None:
+        ok = v > low if low_open else v >= low
+    if ok and high is not None:
+        ok = v <= high
+    if not ok:
+        kind = "a float" if allow_inf else "a finite float"
+        raise ValueError(
+            f"The {name!r} parameter of {owner} must be {kind} {_range_text(low, high, low_open)}. Got {value!r} instead."
+        )
+    return v
+
+
+def check_vector(
+    value: object,
+    name: str,
+    owner: str,
+    length: int,
+    *,
+    low: float | None = None,
+    low_open: bool = False,
+) -> tuple[float, ...]:
+    """Check that ``value`` is a sequence of ``length`` finite reals (each >= ``low`` if given)."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(
+            f"The {name!r} parameter of {owner} must be a sequence of {length} real numbers. Got {value!r} instead."
+        ) from None
+    if arr.shape != (length,):
+        raise ValueError(
+            f"The {name!r} parameter of {owner} must be a sequence of {length} real numbers. Got {value!r} instead."
+        )
+    bad = ~np.isfinite(arr)
+    if low is not None:
+        bad |= (arr <= low) if low_open else (arr < low)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ValueError(
+            f"The {name!r} parameter of {owner} must hold finite floats {_range_text(low, None, low_open)}. "
+            f"Got {arr[i]!r} at index {i} instead."
+        )
+    return tuple(float(a) for a in arr)
+
+
+def did_you_mean(value: str, choices: Iterable[str]) -> str:
+    """A " Did you mean 'x'?" suffix for the closest of ``choices``, or an empty string."""
+    close = difflib.get_close_matches(str(value), list(choices), n=1)
+    return f" Did you mean {close[0]!r}?" if close else ""
+
+
+def check_choice(value: object, name: str, owner: str, choices: Sequence[str]) -> str:
+    """Check that ``value`` is one of ``choices``."""
+    if value not in choices:
+        options = ", ".join(repr(c) for c in choices)
+        raise ValueError(
+            f"The {name!r} parameter of {owner} must be one of {options}. Got {value!r} instead."
+            + did_you_mean(str(value), choices)
+        )
+    return str(value)
+
+
+def as_gain_array(value: object, labels: Sequence[str], owner: str, name: str = "action") -> np.ndarray:
+    """Convert ``value`` to a float64 gain vector of ``len(labels)`` finite entries.
+
+    Raises
+    ------
+    ValueError
+        If the shape is wrong or any entry is NaN or infinite; the message names the offending
+        entry by its label (for example ``'ki_yaw'``).
+    """
+    n = len(labels)
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"The {name!r} of {owner} must be an array of shape ({n},) of finite gains "
+            f"[{', '.join(labels)}]. Got {value!r} instead."
+        ) from None
+    if arr.shape != (n,):
+        raise ValueError(
+            f"The {name!r} of {owner} must be an array of shape ({n},) of finite gains "
+            f"[{', '.join(labels)}]. Got an array of shape {arr.shape} instead."
+        )
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ValueError(
+            f"The {name!r} of {owner} must hold finite gains. Got {arr[i]!r} for {labels[i]!r} (index {i}) instead."
+        )
+    return arr

@@ -1,0 +1,331 @@
+"""VITA-1 vehicle, thruster and plant-configuration parameters (SPEC sections 1, 2.4 and 7).
+
+Frames and units, stated once for the whole package:
+
+* world frame: NED (x north, y east, z down), metres;
+* body frame: x forward, y starboard, z down (Fossen);
+* attitude: unit quaternion ``q = [q0, q1, q2, q3]``, scalar first, body to NED;
+* roll, pitch and yaw are the XYZ-sequence rotation angles (MATLAB ``quat2angle(q, 'XYZ')``)
+  and the controllers, references and costs use them in **degrees** (SPEC 2.6);
+* forces in N, moments in N m, thrusts in N, times in s.
+
+Every field of :class:`PlantConfig` that encodes a quirk of the original Simulink model
+(SPEC section 7) defaults to the behaviour that produced the recorded costs. The corrected
+("sound") variant is :meth:`PlantConfig.sound`, or one :func:`dataclasses.replace` away.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Literal
+
+import numpy as np
+
+from uuv_envs._validation import check_choice, check_real, check_vector
+
+__all__ = ["VehicleParams", "ThrusterParams", "PlantConfig"]
+
+
+def _skew(a: np.ndarray) -> np.ndarray:
+    """Cross-product matrix S(a), with S(a) b = a x b (Fossen 2.2)."""
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+@dataclass(frozen=True, kw_only=True)
+class VehicleParams:
+    """Rigid-body, hydrostatic and hydrodynamic parameters of VITA-1 (SPEC 1.1).
+
+    Parameters
+    ----------
+    mass_kg : float
+        Vehicle mass m, kg.
+    gravity_mps2 : float
+        Gravitational acceleration g, m/s^2.
+    volume_m3 : float
+        Displaced volume, m^3.
+    water_density_kgpm3 : float
+        Water density rho, kg/m^3.
+    r_g_m, r_b_m : tuple of 3 floats
+        Centres of gravity and buoyancy in body axes, m.
+    inertia_kgm2 : tuple of 3 floats
+        Principal moments of inertia about the body origin (no products of inertia), kg m^2.
+    added_mass : tuple of 6 floats
+        Diagonal of M_A = -diag(X_udot, ..., N_rdot), kg and kg m^2.
+    linear_damping, quadratic_damping : tuple of 6 floats
+        Diagonal damping coefficients D_l (N s/m, N m s/rad) and D_q (N s^2/m^2, N m s^2/rad^2).
+    quaternion_gain : float
+        Normalisation feedback gamma in q' = T(q) w / 2 + gamma / 2 (1 - q.q) q, 1/s.
+    """
+
+    mass_kg: float = 25.0
+    gravity_mps2: float = 9.81
+    volume_m3: float = 0.02432
+    water_density_kgpm3: float = 1028.0
+    r_g_m: tuple[float, float, float] = (0.0, 0.0, 0.02)
+    r_b_m: tuple[float, float, float] = (0.0, 0.0, -0.08)
+    inertia_kgm2: tuple[float, float, float] = (0.379, 0.300, 0.517)
+    added_mass: tuple[float, ...] = (5.5, 12.7, 14.57, 0.12, 0.12, 0.12)
+    linear_damping: tuple[float, ...] = (4.03, 6.22, 5.18, 0.07, 0.07, 0.07)
+    quadratic_damping: tuple[float, ...] = (18.18, 21.66, 5.18, 1.55, 1.55, 1.55)
+    quaternion_gain: float = 100.0
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        for name in ("mass_kg", "gravity_mps2", "volume_m3", "water_density_kgpm3"):
+            check_real(getattr(self, name), name, owner, low=0.0, low_open=True)
+        check_real(self.quaternion_gain, "quaternion_gain", owner, low=0.0)
+        check_vector(self.r_g_m, "r_g_m", owner, 3)
+        check_vector(self.r_b_m, "r_b_m", owner, 3)
+        check_vector(self.inertia_kgm2, "inertia_kgm2", owner, 3, low=0.0, low_open=True)
+        check_vector(self.added_mass, "added_mass", owner, 6, low=0.0)
+        check_vector(self.linear_damping, "linear_damping", owner, 6, low=0.0)
+        check_vector(self.quadratic_damping, "quadratic_damping", owner, 6, low=0.0)
+
+    @property
+    def weight_n(self) -> float:
+        """Weight W = m g, N (positive, along +z NED)."""
+        return self.mass_kg * self.gravity_mps2
+
+    @property
+    def buoyancy_n(self) -> float:
+        """Buoyancy parameter B = -rho g V, N (stored negative: upward along NED z, SPEC 1.1)."""
+        return -self.volume_m3 * self.gravity_mps2 * self.water_density_kgpm3
+
+    @property
+    def m_rb(self) -> np.ndarray:
+        """Rigid-body mass matrix M_RB, shape (6, 6) (Fossen 3.44)."""
+        m = self.mass_kg
+        s = _skew(np.asarray(self.r_g_m))
+        out = np.zeros((6, 6))
+        out[:3, :3] = m * np.eye(3)
+        out[:3, 3:] = -m * s
+        out[3:, :3] = m * s
+        out[3:, 3:] = np.diag(self.inertia_kgm2)
+        return out
+
+    @property
+    def m_a(self) -> np.ndarray:
+        """Added-mass matrix M_A, shape (6, 6)."""
+        return np.diag(self.added_mass)
+
+    @property
+    def mass_matrix(self) -> np.ndarray:
+        """Total mass matrix M = M_RB + M_A, shape (6, 6)."""
+        return self.m_rb + self.m_a
+
+
+# Thruster layout of SPEC 1.2, already converted to body NED axes.
+_POSITIONS_M = (
+    (0.12766, 0.12059, -0.02496),
+    (0.12766, -0.12059, -0.02496),
+    (-0.17022, 0.120, -0.02496),
+    (-0.17022, -0.120, -0.02496),
+    (0.10841, 0.2335, -0.08348),
+    (0.10841, -0.2335, -0.08348),
+    (-0.132, 0.2335, -0.08348),
+    (-0.132, -0.2335, -0.08348),
+)
+_ORIENTATIONS_DEG = (
+    (0.0, 0.0, 45.0),
+    (0.0, 0.0, -45.0),
+    (0.0, 0.0, 135.0),
+    (0.0, 0.0, -135.0),
+    (0.0, -90.0, 0.0),
+    (0.0, -90.0, 0.0),
+    (0.0, -90.0, 0.0),
+    (0.0, -90.0, 0.0),
+)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ThrusterParams:
+    """The eight thrusters of VITA-1 and their allocation (SPEC 1.2).
+
+    Parameters
+    ----------
+    positions_m : tuple of 8 (x, y, z)
+        Thruster positions in body NED axes, m.
+    orientations_deg : tuple of 8 (roll, pitch, yaw)
+        Orientations; the force direction is the first column of
+        ``angle2dcm(roll, pitch, yaw, 'XYZ')``, i.e. ``[cos p cos y, -cos p sin y, sin p]``.
+    max_thrust_n, min_thrust_n : float
+        Saturation limits of every thruster, N (+ is upward on the vertical thrusters).
+    time_constant_s : float
+        First-order lag of every thruster, s.
+    effectiveness : tuple of 8 floats
+        Fault factors multiplying the columns of B in the plant (1 = healthy).
+    reallocate : bool
+        If True the controller allocates with pinv of the degraded B; the original never did.
+    """
+
+    positions_m: tuple[tuple[float, float, float], ...] = _POSITIONS_M
+    orientations_deg: tuple[tuple[float, float, float], ...] = _ORIENTATIONS_DEG
+    max_thrust_n: float = 51.48
+    min_thrust_n: float = -39.91
+    time_constant_s: float = 0.1754
+    effectiveness: tuple[float, ...] = (1.0,) * 8
+    reallocate: bool = False
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        n = len(self.positions_m)
+        if n < 1 or len(self.orientations_deg) != n or len(self.effectiveness) != n:
+            raise ValueError(
+                f"The 'positions_m', 'orientations_deg' and 'effectiveness' parameters of {owner} must "
+                f"have one entry per thruster. Got {len(self.positions_m)}, {len(self.orientations_deg)} "
+                f"and {len(self.effectiveness)} instead."
+            )
+        for i in range(n):
+            check_vector(self.positions_m[i], f"positions_m[{i}]", owner, 3)
+            check_vector(self.orientations_deg[i], f"orientations_deg[{i}]", owner, 3)
+        check_vector(self.effectiveness, "effectiveness", owner, n, low=0.0)
+        check_real(self.max_thrust_n, "max_thrust_n", owner)
+        check_real(self.min_thrust_n, "min_thrust_n", owner, high=self.max_thrust_n)
+        check_real(self.time_constant_s, "time_constant_s", owner, low=0.0, low_open=True)
+        if np.linalg.matrix_rank(self.effectiveness_matrix) < 6:
+            raise ValueError(f"The thruster layout of {owner} must span all 6 DOFs (B of rank 6).")
+
+    @property
+    def n_thrusters(self) -> int:
+        """Number of thrusters."""
+        return len(self.positions_m)
+
+    @property
+    def effectiveness_matrix(self) -> np.ndarray:
+        """Healthy thruster effectiveness B, shape (6, n): tau = B f, rows X, Y, Z, K, M, N."""
+        cols = []
+        for pos, (_, p, y) in zip(self.positions_m, self.orientations_deg):
+            p, y = math.radians(p), math.radians(y)
+            d = np.array([math.cos(p) * math.cos(y), -math.cos(p) * math.sin(y), math.sin(p)])
+            cols.append(np.concatenate([d, np.cross(pos, d)]))
+        return np.array(cols).T
+
+    @property
+    def plant_matrix(self) -> np.ndarray:
+        """B diag(effectiveness), the matrix the plant applies, shape (6, n)."""
+        return self.effectiveness_matrix * np.asarray(self.effectiveness)
+
+    @property
+    def allocation_matrix(self) -> np.ndarray:
+        """Right pseudo-inverse used by the controller, shape (n, 6)."""
+        b = self.plant_matrix if self.reallocate else self.effectiveness_matrix
+        return b.T @ np.linalg.inv(b @ b.T)
+
+
+CurrentFrame = Literal["body", "ned"]
+Fidelity = Literal["original", "exact"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlantConfig:
+    """The whole plant: vehicle, thrusters, current, controller structure and the original's quirks.
+
+    The defaults reproduce the original ``ROV_Simulator.slx`` as it ran (SPEC sections 2 and 7).
+    ``PlantConfig.sound()`` gives the corrected variant; each field can also be changed alone
+    with :func:`dataclasses.replace`.
+
+    Parameters
+    ----------
+    vehicle : VehicleParams
+        Rigid body, hydrostatics and hydrodynamics.
+    thrusters : ThrusterParams
+        Thruster layout, limits and lag.
+    current_mps : tuple of 3 floats
+        Water-current velocity, m/s. The original has 0.7 m/s along body x (SPEC 7.1).
+    current_frame : {"body", "ned"}
+        ``"body"`` (original): the current vector is fixed in body axes and turns with the vehicle.
+        ``"ned"``: it is fixed in the world and rotated into body axes with R(q)^T.
+    current_derivative : {"original", "exact"}
+        ``"original"``: the term M_A [S~ nu_c; 0] of the Simulink code, where S~ has the heave
+        velocity w in place of the roll rate p and the opposite sign (SPEC 7.2; it vanishes for a
+        current along body x only in its w and p parts). ``"exact"``: the true time derivative of
+        the body-axes current (0 for a body-fixed current, -w x nu_c for a world-fixed one).
+    restoring_rotation : {"original", "exact"}
+        ``"original"``: the hydrostatic vectors are rotated with the scalar factor (q0 - |qv|)
+        instead of (q0^2 - |qv|^2) (SPEC 7.3; force error below 0.02 N). ``"exact"``: correct rotation.
+    derivative_filter_hz : float
+        PID derivative filter coefficient N, 1/s (SPEC 2.3).
+    derivative_on : {"error", "measurement"}
+        The original differentiates the error, so set-point steps kick (SPEC 7.7).
+    integrator_limit : float
+        Clamp on each PID integrator state (conditional integration); ``inf`` (original) means
+        no anti-windup. Units: m s for position loops, deg s for attitude loops.
+    angle_sequence : {"xyz", "zyx"}
+        Rotation sequence of the measured roll, pitch and yaw: the original's XYZ-sequence angles
+        (MATLAB ``quat2angle(q, 'XYZ')``, SPEC 7.6) or the usual ZYX Euler angles. They agree to
+        first order. Attitude loops always act in degrees (SPEC 7.5); a loop in radians is the same
+        loop with its gains scaled by 180/pi, so no unit option is needed.
+    control_period_s : float
+        Period of the zero-order hold between controller and thrusters (400 Hz), s.
+    command_delay : bool
+        The original holds the command one extra sample (unit delay before the thrusters).
+    runaway_position_m : float
+        An episode whose |x|, |y| or |z| exceeds this is stopped as ``crashed``.
+    runaway_speed : float
+        An episode whose body velocity (m/s or rad/s) exceeds this in any component is ``crashed``.
+    """
+
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    thrusters: ThrusterParams = field(default_factory=ThrusterParams)
+    current_mps: tuple[float, float, float] = (0.7, 0.0, 0.0)
+    current_frame: CurrentFrame = "body"
+    current_derivative: Fidelity = "original"
+    restoring_rotation: Fidelity = "original"
+    derivative_filter_hz: float = 100.0
+    derivative_on: Literal["error", "measurement"] = "error"
+    integrator_limit: float = math.inf
+    angle_sequence: Literal["xyz", "zyx"] = "xyz"
+    control_period_s: float = 0.0025
+    command_delay: bool = True
+    runaway_position_m: float = 1.0e3
+    runaway_speed: float = 1.0e2
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        if not isinstance(self.vehicle, VehicleParams):
+            raise TypeError(f"The 'vehicle' parameter of {owner} must be a VehicleParams. Got {self.vehicle!r} instead.")
+        if not isinstance(self.thrusters, ThrusterParams):
+            raise TypeError(
+                f"The 'thrusters' parameter of {owner} must be a ThrusterParams. Got {self.thrusters!r} instead."
+            )
+        check_vector(self.current_mps, "current_mps", owner, 3)
+        check_choice(self.current_frame, "current_frame", owner, ("body", "ned"))
+        check_choice(self.current_derivative, "current_derivative", owner, ("original", "exact"))
+        check_choice(self.restoring_rotation, "restoring_rotation", owner, ("original", "exact"))
+        check_choice(self.derivative_on, "derivative_on", owner, ("error", "measurement"))
+        check_choice(self.angle_sequence, "angle_sequence", owner, ("xyz", "zyx"))
+        check_real(self.derivative_filter_hz, "derivative_filter_hz", owner, low=0.0, low_open=True)
+        check_real(self.integrator_limit, "integrator_limit", owner, low=0.0, low_open=True, allow_inf=True)
+        check_real(self.control_period_s, "control_period_s", owner, low=0.0, low_open=True)
+        check_real(self.runaway_position_m, "runaway_position_m", owner, low=0.0, low_open=True)
+        check_real(self.runaway_speed, "runaway_speed", owner, low=0.0, low_open=True)
+        if not isinstance(self.command_delay, bool):
+            raise TypeError(f"The 'command_delay' parameter of {owner} must be a bool. Got {self.command_delay!r} instead.")
+
+    @classmethod
+    def sound(cls, **changes: object) -> PlantConfig:
+        """The corrected variant: no hidden current, exact derivative and hydrostatics, no kick.
+
+        The world-fixed current is zero, the current-derivative and restoring-force rotations are
+        exact, the derivative acts on the measurement and the integrators are clamped at 50 units
+        (m s or deg s). Any field can be overridden by keyword.
+        """
+        base = dict(
+            current_mps=(0.0, 0.0, 0.0),
+            current_frame="ned",
+            current_derivative="exact",
+            restoring_rotation="exact",
+            derivative_on="measurement",
+            integrator_limit=50.0,
+        )
+        base.update(changes)
+        return cls(**base)  # type: ignore[arg-type]
+
+    @cached_property
+    def packed(self) -> np.ndarray:
+        """The configuration as the flat float64 vector the compiled kernel reads (see ``_kernel``)."""
+        from uuv_envs._kernel import pack_plant
+
+        return pack_plant(self)
