@@ -76,8 +76,10 @@ T_W = 9  # 6: distance / cost weights
 T_DELAY = 15
 T_CRASH_COST = 16
 T_CRASH_LOG = 17
-T_FW = 18  # 4: exponential Simpson weights of the derivative filter
-T_SIZE = 22
+T_FW = 18  # 5: Hermite weights of the PID states (pid_weights)
+T_LAG = 23  # 2: exp(-dt / 2 tau), exp(-dt / tau) of the thruster lag
+T_NCHK = 25  # waypoint checks per integration step (dense output between samples)
+T_SIZE = 26
 
 # ---------------------------------------------------------------- episode output layout
 O_COST = 0
@@ -100,7 +102,10 @@ MODE_STEP = 0
 MODE_SQUARE = 1
 N_STATE_FIXED = 25
 
-_JIT = dict(cache=True, nogil=True, error_model="numpy")
+_JIT = dict(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp", "nsz"})
+# The per-stage functions are inlined into the episode loop at numba-IR level: this removes the
+# array reference counting of each call, which otherwise costs as much as the physics.
+_INLINE = dict(_JIT, inline="always")
 
 
 def pack_plant(cfg: PlantConfig) -> np.ndarray:
@@ -119,7 +124,7 @@ def pack_plant(cfg: PlantConfig) -> np.ndarray:
     p[P_GAMMA] = v.quaternion_gain
     p[P_FMAX] = th.max_thrust_n
     p[P_FMIN] = th.min_thrust_n
-    p[P_INV_TAU] = 1.0 / th.time_constant_s
+    p[P_INV_TAU] = 1.0 / th.time_constant_s  # kept for users of the packed vector
     p[P_CUR : P_CUR + 3] = cfg.current_mps
     p[P_CUR_NED] = cfg.current_frame == "ned"
     p[P_CURDER_EXACT] = cfg.current_derivative == "exact"
@@ -170,7 +175,9 @@ def pack_task(task: Task, cfg: PlantConfig, dt: float) -> tuple[np.ndarray, np.n
     t[T_NSTEPS] = int(round(task.duration_s / dt))
     t[T_DELAY] = cfg.command_delay
     t[T_CRASH_COST], t[T_CRASH_LOG] = crash_penalty(task, cfg)
-    t[T_FW : T_FW + 4] = filter_weights(cfg.derivative_filter_hz, dt)
+    t[T_FW : T_FW + 5] = pid_weights(cfg.derivative_filter_hz, dt)
+    tau = cfg.thrusters.time_constant_s
+    t[T_LAG : T_LAG + 2] = (math.exp(-0.5 * dt / tau), math.exp(-dt / tau))
     if isinstance(task, StepTask):
         t[T_MODE] = MODE_STEP
         t[T_DOF] = task.dof_index
@@ -183,12 +190,16 @@ def pack_task(task: Task, cfg: PlantConfig, dt: float) -> tuple[np.ndarray, np.n
         t[T_RADIUS] = task.switch_radius
         t[T_FINAL] = task.final_radius
         t[T_W : T_W + 6] = task.distance_weights
+        if task.check_interval_s is not None and task.check_interval_s < dt:
+            t[T_NCHK] = int(round(dt / task.check_interval_s))
+        else:
+            t[T_NCHK] = 1
         wps = task.waypoint_array
     return t, wps
 
 
 # ==================================================================== the plant
-@nb.njit(**_JIT)
+@nb.njit(**_INLINE)
 def attitude_angles(q0, q1, q2, q3, zyx):
     """Roll, pitch, yaw in rad from a (not necessarily unit) quaternion (SPEC 2.6).
 
@@ -208,39 +219,88 @@ def attitude_angles(q0, q1, q2, q3, zyx):
     return phi, math.asin(s), psi
 
 
-@nb.njit(**_JIT)
-def measurement(x, zyx, out):
-    """Controlled outputs ``[x, y, z (m), roll, pitch, yaw (deg)]`` of state ``x`` into ``out``."""
-    out[0] = x[0]
-    out[1] = x[1]
-    out[2] = x[2]
-    phi, theta, psi = attitude_angles(x[3], x[4], x[5], x[6], zyx)
-    out[3] = phi * RAD2DEG
-    out[4] = theta * RAD2DEG
-    out[5] = psi * RAD2DEG
+@nb.njit(**_INLINE)
+def _atan2_rate(a, b, da, db):
+    """d/dt atan2(a, b) given da/dt and db/dt."""
+    r2 = a * a + b * b
+    return (b * da - a * db) / r2 if r2 > 0.0 else 0.0
 
 
-@nb.njit(**_JIT)
-def derivatives(x, ref, gains, p, held, dx, fin):
-    """Time derivative of the full state (SPEC 2.3, 2.4, 9.3), written into ``dx``.
+@nb.njit(**_INLINE)
+def outputs(x, p, y, ydot):
+    """Controlled outputs and their rates at state ``x``.
+
+    Writes ``y = [x, y, z (m), roll, pitch, yaw (deg)]`` and ``ydot`` (m/s, deg/s). The angle
+    rates are the exact time derivatives of the angle formulas along ``q' `` of the kinematics.
+    """
+    q0 = x[3]
+    q1 = x[4]
+    q2 = x[5]
+    q3 = x[6]
+    u = x[7]
+    v = x[8]
+    w = x[9]
+    pr = x[10]
+    qr = x[11]
+    rr = x[12]
+    zyx = p[P_ZYX] != 0.0
+    nq = q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3
+    # position and its rate p' = R(q) nu_1 (same formula as the kinematics)
+    y[0] = x[0]
+    y[1] = x[1]
+    y[2] = x[2]
+    ydot[0] = (1.0 - 2.0 * (q2 * q2 + q3 * q3)) * u + 2.0 * (q1 * q2 - q3 * q0) * v + 2.0 * (q1 * q3 + q2 * q0) * w
+    ydot[1] = 2.0 * (q1 * q2 + q3 * q0) * u + (1.0 - 2.0 * (q1 * q1 + q3 * q3)) * v + 2.0 * (q2 * q3 - q1 * q0) * w
+    ydot[2] = 2.0 * (q1 * q3 - q2 * q0) * u + 2.0 * (q2 * q3 + q1 * q0) * v + (1.0 - 2.0 * (q1 * q1 + q2 * q2)) * w
+    # quaternion rate of the kinematics
+    kq = 0.5 * p[P_GAMMA] * (1.0 - nq)
+    d0 = 0.5 * (-q1 * pr - q2 * qr - q3 * rr) + kq * q0
+    d1 = 0.5 * (q0 * pr - q3 * qr + q2 * rr) + kq * q1
+    d2 = 0.5 * (q3 * pr + q0 * qr - q1 * rr) + kq * q2
+    d3 = 0.5 * (-q2 * pr + q1 * qr + q0 * rr) + kq * q3
+    dnq = 2.0 * (q0 * d0 + q1 * d1 + q2 * d2 + q3 * d3)
+    bphi = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
+    dbphi = 2.0 * (q0 * d0 - q1 * d1 - q2 * d2 + q3 * d3)
+    bpsi = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
+    dbpsi = 2.0 * (q0 * d0 + q1 * d1 - q2 * d2 - q3 * d3)
+    if zyx:
+        aphi = 2.0 * (q2 * q3 + q0 * q1)
+        daphi = 2.0 * (d2 * q3 + q2 * d3 + d0 * q1 + q0 * d1)
+        num = -2.0 * (q1 * q3 - q0 * q2)
+        dnum = -2.0 * (d1 * q3 + q1 * d3 - d0 * q2 - q0 * d2)
+        apsi = 2.0 * (q1 * q2 + q0 * q3)
+        dapsi = 2.0 * (d1 * q2 + q1 * d2 + d0 * q3 + q0 * d3)
+    else:
+        aphi = -2.0 * (q2 * q3 - q0 * q1)
+        daphi = -2.0 * (d2 * q3 + q2 * d3 - d0 * q1 - q0 * d1)
+        num = 2.0 * (q1 * q3 + q0 * q2)
+        dnum = 2.0 * (d1 * q3 + q1 * d3 + d0 * q2 + q0 * d2)
+        apsi = -2.0 * (q1 * q2 - q0 * q3)
+        dapsi = -2.0 * (d1 * q2 + q1 * d2 - d0 * q3 - q0 * d3)
+    sn = min(1.0, max(-1.0, num / nq))
+    cth2 = 1.0 - sn * sn
+    y[3] = math.atan2(aphi, bphi) * RAD2DEG
+    y[4] = math.asin(sn) * RAD2DEG
+    y[5] = math.atan2(apsi, bpsi) * RAD2DEG
+    ydot[3] = _atan2_rate(aphi, bphi, daphi, dbphi) * RAD2DEG
+    ydot[4] = ((dnum * nq - num * dnq) / (nq * nq)) / math.sqrt(cth2) * RAD2DEG if cth2 > 0.0 else 0.0
+    ydot[5] = _atan2_rate(apsi, bpsi, dapsi, dbpsi) * RAD2DEG
+
+
+@nb.njit(**_INLINE)
+def vehicle_derivatives(x, p, tau, dx):
+    """Time derivative of the vehicle states eta and nu (SPEC 2.4, 9.3), into ``dx[0:13]``.
 
     Parameters
     ----------
-    x : ndarray, shape (25 + n,)
-        State (see the module docstring).
-    ref : ndarray, shape (6,)
-        Reference in effect over the step, m and deg.
-    gains : ndarray, shape (18,)
-        PID gains, order x, y, z, roll, pitch, yaw, each kp, ki, kd.
+    x : ndarray, shape (>= 13,)
+        State (see the module docstring); only ``x[0:13]`` is read.
     p : ndarray
         Packed plant parameters.
-    held : ndarray, shape (n,)
-        Saturated thruster command held by the zero-order hold, N.
-    dx : ndarray, shape (25 + n,)
-        Output.
-    fin : ndarray, shape (6,)
-        Output: the derivative filters' inputs ``kd e`` (or ``-kd y``), N or N m, so that
-        ``dx[19:25] = N (fin - F)``.
+    tau : ndarray, shape (6,)
+        Generalised thruster force B f in body axes, N and N m.
+    dx : ndarray, shape (>= 13,)
+        Output; only ``dx[0:13]`` is written.
     """
     q0 = x[3]
     q1 = x[4]
@@ -253,30 +313,6 @@ def derivatives(x, ref, gains, p, held, dx, fin):
     qr = x[11]
     rr = x[12]
     nq = q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3
-
-    # --- PID states (SPEC 2.3): I' = e, F' = N (kd e - F); angles in degrees.
-    phi, theta, psi = attitude_angles(q0, q1, q2, q3, p[P_ZYX] != 0.0)
-    nf = p[P_NFILT]
-    ilim = p[P_ILIM]
-    der_meas = p[P_DER_MEAS] != 0.0
-    for i in range(6):
-        if i < 3:
-            y = x[i]
-        elif i == 3:
-            y = phi * RAD2DEG
-        elif i == 4:
-            y = theta * RAD2DEG
-        else:
-            y = psi * RAD2DEG
-        e = ref[i] - y
-        integ = x[13 + i]
-        if (integ >= ilim and e > 0.0) or (integ <= -ilim and e < 0.0):
-            dx[13 + i] = 0.0
-        else:
-            dx[13 + i] = e
-        d_in = -y if der_meas else e
-        fin[i] = gains[3 * i + 2] * d_in
-        dx[19 + i] = nf * (fin[i] - x[19 + i])
 
     # --- kinematics (SPEC 2.4): p' = R(q) nu_1, q' = T(q) nu_2 / 2 + gamma/2 (1 - q.q) q.
     r00 = 1.0 - 2.0 * (q2 * q2 + q3 * q3)
@@ -297,24 +333,12 @@ def derivatives(x, ref, gains, p, held, dx, fin):
     dx[5] = 0.5 * (q3 * pr + q0 * qr - q1 * rr) + kq * q2
     dx[6] = 0.5 * (-q2 * pr + q1 * qr + q0 * rr) + kq * q3
 
-    # --- thrusters (SPEC 2.4 actuator module): f' = (sat(cmd) - f) / tau; tau = B f.
-    n = int(p[P_NTHR])
-    inv_tau = p[P_INV_TAU]
-    tX = 0.0
-    tY = 0.0
-    tZ = 0.0
-    tK = 0.0
-    tM = 0.0
-    tN = 0.0
-    for j in range(n):
-        f = x[25 + j]
-        dx[25 + j] = (held[j] - f) * inv_tau
-        tX += p[P_BMAT + j] * f
-        tY += p[P_BMAT + n + j] * f
-        tZ += p[P_BMAT + 2 * n + j] * f
-        tK += p[P_BMAT + 3 * n + j] * f
-        tM += p[P_BMAT + 4 * n + j] * f
-        tN += p[P_BMAT + 5 * n + j] * f
+    tX = tau[0]
+    tY = tau[1]
+    tZ = tau[2]
+    tK = tau[3]
+    tM = tau[4]
+    tN = tau[5]
 
     # --- current in body axes and its "derivative" term (SPEC 2.4 kinetics, 7.1, 7.2).
     c0 = p[P_CUR]
@@ -349,7 +373,7 @@ def derivatives(x, ref, gains, p, held, dx, fin):
     xg = p[P_RG]
     yg = p[P_RG + 1]
     zg = p[P_RG + 2]
-    # w x v (nu_2 x nu_1)
+    # nu_2 x nu_1
     wv0 = qr * w - rr * v
     wv1 = rr * u - pr * w
     wv2 = pr * v - qr * u
@@ -364,7 +388,7 @@ def derivatives(x, ref, gains, p, held, dx, fin):
     rwv0 = yg * wv2 - zg * wv1
     rwv1 = zg * wv0 - xg * wv2
     rwv2 = xg * wv1 - yg * wv0
-    # I_b nu_2 x nu_2
+    # (I_b nu_2) x nu_2
     ib0 = p[P_IB] * pr
     ib1 = p[P_IB + 1] * qr
     ib2 = p[P_IB + 2] * rr
@@ -392,12 +416,12 @@ def derivatives(x, ref, gains, p, held, dx, fin):
     ca5 = -(a0 * vr - a1 * ur) - (a3 * qr - a4 * pr)
 
     # --- damping D(nu_r) nu_r, diagonal linear + quadratic.
-    d0 = (p[P_DL] + p[P_DQ] * abs(ur)) * ur
-    d1 = (p[P_DL + 1] + p[P_DQ + 1] * abs(vr)) * vr
-    d2 = (p[P_DL + 2] + p[P_DQ + 2] * abs(wr)) * wr
-    d3 = (p[P_DL + 3] + p[P_DQ + 3] * abs(pr)) * pr
-    d4 = (p[P_DL + 4] + p[P_DQ + 4] * abs(qr)) * qr
-    d5 = (p[P_DL + 5] + p[P_DQ + 5] * abs(rr)) * rr
+    e0 = (p[P_DL] + p[P_DQ] * abs(ur)) * ur
+    e1 = (p[P_DL + 1] + p[P_DQ + 1] * abs(vr)) * vr
+    e2 = (p[P_DL + 2] + p[P_DQ + 2] * abs(wr)) * wr
+    e3 = (p[P_DL + 3] + p[P_DQ + 3] * abs(pr)) * pr
+    e4 = (p[P_DL + 4] + p[P_DQ + 4] * abs(qr)) * qr
+    e5 = (p[P_DL + 5] + p[P_DQ + 5] * abs(rr)) * rr
 
     # --- restoring forces -g(eta) (SPEC 2.4): rotate NED z into body axes with conj(q)/|q|.
     nrm = math.sqrt(nq)
@@ -424,65 +448,145 @@ def derivatives(x, ref, gains, p, held, dx, fin):
     g5 = hx * gb1 - hy * gb0
 
     # --- nu' = M^-1 [tau + M_A nu_c' - C_RB nu - C_A nu_r - D nu_r - g]
-    f0 = tX + p[P_MA] * dc0 - crb0 - ca0 - d0 + g0
-    f1 = tY + p[P_MA + 1] * dc1 - crb1 - ca1 - d1 + g1
-    f2 = tZ + p[P_MA + 2] * dc2 - crb2 - ca2 - d2 + g2
-    f3 = tK - crb3 - ca3 - d3 + g3
-    f4 = tM - crb4 - ca4 - d4 + g4
-    f5 = tN - crb5 - ca5 - d5 + g5
+    f0 = tX + p[P_MA] * dc0 - crb0 - ca0 - e0 + g0
+    f1 = tY + p[P_MA + 1] * dc1 - crb1 - ca1 - e1 + g1
+    f2 = tZ + p[P_MA + 2] * dc2 - crb2 - ca2 - e2 + g2
+    f3 = tK - crb3 - ca3 - e3 + g3
+    f4 = tM - crb4 - ca4 - e4 + g4
+    f5 = tN - crb5 - ca5 - e5 + g5
     for i in range(6):
         b = P_MINV + 6 * i
-        dx[7 + i] = (
-            p[b] * f0 + p[b + 1] * f1 + p[b + 2] * f2 + p[b + 3] * f3 + p[b + 4] * f4 + p[b + 5] * f5
-        )
+        dx[7 + i] = p[b] * f0 + p[b + 1] * f1 + p[b + 2] * f2 + p[b + 3] * f3 + p[b + 4] * f4 + p[b + 5] * f5
 
 
-@nb.njit(**_JIT)
-def control_sample(x, ref, gains, p, cmd):
+@nb.njit(**_INLINE)
+def plant_step(x, p, held, tau_h, tau_f, dt, lag, k1, k2, k3, k4, xt, tau_s):
+    """Advance the vehicle and thruster states of ``x`` in place over one step of ``dt`` s.
+
+    The thrusters are linear with a held command, so they are advanced exactly:
+    ``f(t + s) = held + (f(t) - held) exp(-s / tau)``, and so is their generalised force
+    ``tau_f = B f`` towards ``tau_h = B held``; the vehicle sees the exact force at the stages
+    of one classical Runge-Kutta step (SPEC 2.4, 9.3). ``lag = [exp(-dt / 2 tau),
+    exp(-dt / tau)]``. The PID states are not touched: they do not act on the plant within a
+    step, and :func:`pid_step` advances them from the sampled outputs.
+    """
+    n = int(p[P_NTHR])
+    e_half = lag[0]
+    e_full = lag[1]
+    for r in range(6):
+        tau_s[r] = tau_f[r]
+    vehicle_derivatives(x, p, tau_s, k1)
+    for i in range(13):
+        xt[i] = x[i] + 0.5 * dt * k1[i]
+    for r in range(6):
+        tau_s[r] = tau_h[r] + (tau_f[r] - tau_h[r]) * e_half
+    vehicle_derivatives(xt, p, tau_s, k2)
+    for i in range(13):
+        xt[i] = x[i] + 0.5 * dt * k2[i]
+    vehicle_derivatives(xt, p, tau_s, k3)
+    for i in range(13):
+        xt[i] = x[i] + dt * k3[i]
+    for r in range(6):
+        tau_f[r] = tau_h[r] + (tau_f[r] - tau_h[r]) * e_full
+    vehicle_derivatives(xt, p, tau_f, k4)
+    h6 = dt / 6.0
+    for i in range(13):
+        x[i] += h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+    for j in range(n):
+        x[25 + j] = held[j] + (x[25 + j] - held[j]) * e_full
+
+
+@nb.njit(**_INLINE)
+def generalised_force(p, f, tau):
+    """``tau = B f``: thruster forces (n,) to body forces and moments (6,), SPEC 2.4."""
+    n = int(p[P_NTHR])
+    for r in range(6):
+        acc = 0.0
+        for j in range(n):
+            acc += p[P_BMAT + r * n + j] * f[j]
+        tau[r] = acc
+
+
+def pid_weights(rate: float, dt: float) -> np.ndarray:
+    """Hermite quadrature weights that advance the PID states over one step of ``dt`` s.
+
+    With the error ``e`` and its rate known at both ends of the step, its cubic Hermite
+    interpolant integrates exactly:
+
+    * integrator ``I' = e``: ``dI = dt/2 (e0 + e1) + dt^2/12 (de0 - de1)``;
+    * derivative filter ``F' = rate (v - F)``: ``F1 = E F0 + a0 v0 + a1 v1 + b0 dv0 + b1 dv1`` with
+      ``E = exp(-rate dt)`` (exact for the fast filter pole, N dt = 0.25 at the default step).
+
+    Returns ``[E, a0, a1, b0, b1]``.
+    """
+    from scipy.integrate import quad
+
+    basis = (
+        lambda tau: 2 * tau**3 - 3 * tau**2 + 1,  # e0
+        lambda tau: -2 * tau**3 + 3 * tau**2,  # e1
+        lambda tau: dt * (tau**3 - 2 * tau**2 + tau),  # de0
+        lambda tau: dt * (tau**3 - tau**2),  # de1
+    )
+    w = [
+        quad(lambda s, b=b: rate * math.exp(-rate * (dt - s)) * b(s / dt), 0.0, dt, epsabs=0.0, epsrel=1e-13)[0]
+        for b in basis
+    ]
+    return np.array([math.exp(-rate * dt), *w])
+
+
+@nb.njit(**_INLINE)
+def pid_step(x, gains, p, fw, dt, e0, de0, e1, de1, y0, dy0, y1, dy1):
+    """Advance the six PID integrator and filter states over one step (SPEC 2.3).
+
+    ``e0, de0`` are the error and its rate at the start of the step (with the reference in
+    effect over the step), ``e1, de1`` at its end; ``y*`` and ``dy*`` the outputs for a
+    derivative on the measurement. ``fw`` are the weights of :func:`pid_weights`.
+    """
+    ilim = p[P_ILIM]
+    der_meas = p[P_DER_MEAS] != 0.0
+    h2 = 0.5 * dt
+    h12 = dt * dt / 12.0
+    for i in range(6):
+        integ = x[13 + i]
+        if not ((integ >= ilim and e0[i] > 0.0) or (integ <= -ilim and e0[i] < 0.0)):
+            integ += h2 * (e0[i] + e1[i]) + h12 * (de0[i] - de1[i])
+            x[13 + i] = min(ilim, max(-ilim, integ))
+        kd = gains[3 * i + 2]
+        if der_meas:
+            v0 = -y0[i]
+            v1 = -y1[i]
+            dv0 = -dy0[i]
+            dv1 = -dy1[i]
+        else:
+            v0 = e0[i]
+            v1 = e1[i]
+            dv0 = de0[i]
+            dv1 = de1[i]
+        x[19 + i] = fw[0] * x[19 + i] + kd * (fw[1] * v0 + fw[2] * v1 + fw[3] * dv0 + fw[4] * dv1)
+
+
+@nb.njit(**_INLINE)
+def control_sample(x, gains, p, e, y, cmd):
     """Thruster command of the controller at a sample instant (SPEC 2.2 steps 2-4, 9.2).
 
-    The six parallel PIDs ``u = kp e + ki I + N (kd e - F)`` act on the error; the force part is
-    rotated into body axes (R(q)^T) and allocated with pinv(B). ``cmd`` receives the command
-    already saturated to the thruster limits. Returns False if the command is not finite.
+    The six parallel PIDs ``u = kp e + ki I + N (kd e - F)`` (``-kd y`` for a derivative on the
+    measurement) act on the error ``e``; the force part is rotated into body axes (R(q)^T) and
+    allocated with pinv(B). ``cmd`` receives the command already saturated to the thruster
+    limits. Returns False if the command is not finite.
     """
+    nf = p[P_NFILT]
+    der_meas = p[P_DER_MEAS] != 0.0
+    u0 = gains[0] * e[0] + gains[1] * x[13] + nf * (gains[2] * (-y[0] if der_meas else e[0]) - x[19])
+    u1 = gains[3] * e[1] + gains[4] * x[14] + nf * (gains[5] * (-y[1] if der_meas else e[1]) - x[20])
+    u2 = gains[6] * e[2] + gains[7] * x[15] + nf * (gains[8] * (-y[2] if der_meas else e[2]) - x[21])
+    u3 = gains[9] * e[3] + gains[10] * x[16] + nf * (gains[11] * (-y[3] if der_meas else e[3]) - x[22])
+    u4 = gains[12] * e[4] + gains[13] * x[17] + nf * (gains[14] * (-y[4] if der_meas else e[4]) - x[23])
+    u5 = gains[15] * e[5] + gains[16] * x[18] + nf * (gains[17] * (-y[5] if der_meas else e[5]) - x[24])
+    # tau_body[0:3] = R_nb u[0:3] with R_nb = R(q)^T of the unit quaternion (angle2dcm 'XYZ').
     q0 = x[3]
     q1 = x[4]
     q2 = x[5]
     q3 = x[6]
-    phi, theta, psi = attitude_angles(q0, q1, q2, q3, p[P_ZYX] != 0.0)
-    nf = p[P_NFILT]
-    der_meas = p[P_DER_MEAS] != 0.0
-    u0 = 0.0
-    u1 = 0.0
-    u2 = 0.0
-    u3 = 0.0
-    u4 = 0.0
-    u5 = 0.0
-    for i in range(6):
-        if i < 3:
-            y = x[i]
-        elif i == 3:
-            y = phi * RAD2DEG
-        elif i == 4:
-            y = theta * RAD2DEG
-        else:
-            y = psi * RAD2DEG
-        e = ref[i] - y
-        d_in = -y if der_meas else e
-        ui = gains[3 * i] * e + gains[3 * i + 1] * x[13 + i] + nf * (gains[3 * i + 2] * d_in - x[19 + i])
-        if i == 0:
-            u0 = ui
-        elif i == 1:
-            u1 = ui
-        elif i == 2:
-            u2 = ui
-        elif i == 3:
-            u3 = ui
-        elif i == 4:
-            u4 = ui
-        else:
-            u5 = ui
-    # tau_body[0:3] = R_nb u[0:3] with R_nb = R(q)^T of the unit quaternion (angle2dcm 'XYZ').
     nq = q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3
     r00 = 1.0 - 2.0 * (q2 * q2 + q3 * q3) / nq
     r01 = 2.0 * (q1 * q2 - q3 * q0) / nq
@@ -511,55 +615,42 @@ def control_sample(x, ref, gains, p, cmd):
     return ok
 
 
-def filter_weights(rate: float, dt: float) -> np.ndarray:
-    """Weights of the exponential Simpson rule for a first-order filter ``F' = rate (v - F)``.
+@nb.njit(**_INLINE)
+def dense_event(ref, wts, thr, dt, n_chk, y0, dy0, y1, dy1, ye):
+    """First interior check point of a step at which the waypoint distance is <= ``thr``.
 
-    Returns ``[E, w0, wm, w1]`` with ``F(t + dt) = E F(t) + w0 v(t) + wm v(t + dt/2) + w1 v(t + dt)``,
-    exact when ``v`` is quadratic over the step: ``E = exp(-rate dt)`` and the ``w`` integrate
-    ``rate exp(-rate (dt - s))`` against the quadratic Lagrange basis on 0, dt/2, dt.
+    The outputs are interpolated between the samples with the cubic Hermite polynomial of
+    their values and rates (the RK4 step's natural dense output) and the distance is checked
+    at ``n_chk - 1`` evenly spaced interior points, as the original checked it at every one of
+    its 1e-4 s solver steps. Returns the fraction of the step at the event (0 if none) and the
+    interpolated outputs there in ``ye``. A cheap bound skips the points when the step stays
+    clear of the radius.
     """
-    from scipy.integrate import quad
-
-    nodes = (0.0, 0.5 * dt, dt)
-    w = []
-    for j in range(3):
-        others = [nodes[i] for i in range(3) if i != j]
-
-        def basis(s, j=j, others=others):
-            return (s - others[0]) * (s - others[1]) / ((nodes[j] - others[0]) * (nodes[j] - others[1]))
-
-        w.append(quad(lambda s: rate * math.exp(-rate * (dt - s)) * basis(s), 0.0, dt, epsabs=0.0, epsrel=1e-13)[0])
-    return np.array([math.exp(-rate * dt), *w])
-
-
-@nb.njit(**_JIT)
-def rk4_step(x, ref, gains, p, held, dt, fw, k1, k2, k3, k4, xt, fin):
-    """Advance ``x`` in place by one step of ``dt`` s.
-
-    The plant, the thrusters and the PID integrators take one classical Runge-Kutta step. The
-    derivative-filter states, which do not act on the plant within a step (the command is held),
-    are advanced with the exponential Simpson rule ``fw`` (``filter_weights``) on the filter
-    input at the Runge-Kutta stages: exact for the fast filter pole (N dt = 0.25 at the default
-    step, where RK4's polynomial of exp(-N dt) would dominate the error of stiff-kd episodes).
-    """
-    ns = x.shape[0]
-    derivatives(x, ref, gains, p, held, k1, fin[0])
-    for i in range(ns):
-        xt[i] = x[i] + 0.5 * dt * k1[i]
-    derivatives(xt, ref, gains, p, held, k2, fin[1])
-    for i in range(ns):
-        xt[i] = x[i] + 0.5 * dt * k2[i]
-    derivatives(xt, ref, gains, p, held, k3, fin[2])
-    for i in range(ns):
-        xt[i] = x[i] + dt * k3[i]
-    derivatives(xt, ref, gains, p, held, k4, fin[3])
-    h6 = dt / 6.0
-    for i in range(19):
-        x[i] += h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+    d0 = 0.0
+    bnd = 0.0
     for i in range(6):
-        x[19 + i] = fw[0] * x[19 + i] + fw[1] * fin[0, i] + fw[2] * 0.5 * (fin[1, i] + fin[2, i]) + fw[3] * fin[3, i]
-    for i in range(25, ns):
-        x[i] += h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+        di = wts[i] * (ref[i] - y0[i])
+        d0 += di * di
+        bi = wts[i] * (abs(y1[i] - y0[i]) + (4.0 / 27.0) * dt * (abs(dy0[i]) + abs(dy1[i])))
+        bnd += bi * bi
+    if math.sqrt(d0) - math.sqrt(bnd) > thr:
+        return 0.0
+    for j in range(1, n_chk):
+        tau = j / n_chk
+        t2 = tau * tau
+        t3 = t2 * tau
+        h00 = 2.0 * t3 - 3.0 * t2 + 1.0
+        h01 = -2.0 * t3 + 3.0 * t2
+        h10 = (t3 - 2.0 * t2 + tau) * dt
+        h11 = (t3 - t2) * dt
+        d2 = 0.0
+        for i in range(6):
+            ye[i] = h00 * y0[i] + h01 * y1[i] + h10 * dy0[i] + h11 * dy1[i]
+            di = wts[i] * (ref[i] - ye[i])
+            d2 += di * di
+        if math.sqrt(d2) <= thr:
+            return tau
+    return 0.0
 
 
 # ==================================================================== the episode
@@ -568,11 +659,12 @@ def run_episode(gains, p, task, waypoints, out, switch_times, rec_t, rec_ref, re
     """Simulate one whole episode and write its cost and metrics into ``out``.
 
     Event conventions (SPEC 2.2, 2.5, 9): the controller is sampled every ``T_SUB`` integration
-    steps (400 Hz) and its command reaches the thrusters one sample later (zero before the first);
-    the step reference switches just after ``t_step`` (the sample at ``t_step`` carries the old
-    value); waypoint switches are checked after every integration step and take effect on the
-    next one; the square episode ends at the first sample within ``T_FINAL`` of the last
-    waypoint. Costs are trapezoids over the integration grid; eTxIAE is accumulated in log space.
+    steps (400 Hz) and its command reaches the thrusters one sample later (zero before the
+    first); the step reference is on from ``t_step`` for the dynamics, and each trapezoid
+    interval of the costs uses the one-sided limits of the reference at its ends (the old value
+    on the left of a step or waypoint switch, the new one on the right); waypoint switches are
+    checked at every sample and take effect from that sample on; the square episode ends at the
+    first sample within ``T_FINAL`` of the last waypoint. eTxIAE is accumulated in log space.
 
     Parameters
     ----------
@@ -599,12 +691,20 @@ def run_episode(gains, p, task, waypoints, out, switch_times, rec_t, rec_ref, re
     k3 = np.empty(ns)
     k4 = np.empty(ns)
     xt = np.empty(ns)
-    fin = np.empty((4, 6))
-    fw = task[T_FW : T_FW + 4]
+    tau_h = np.zeros(6)  # B held
+    tau_f = np.zeros(6)  # B f, the thrusters' generalised force
+    tau_s = np.empty(6)
     held = np.zeros(n)
     stored = np.zeros(n)
-    ref_int = np.zeros(6)
-    meas = np.empty(6)
+    ref = np.zeros(6)  # reference in effect over the coming step
+    y0 = np.zeros(6)  # outputs and rates at the start of the step
+    dy0 = np.zeros(6)
+    e0 = np.zeros(6)
+    de0 = np.zeros(6)
+    y1 = np.zeros(6)  # ... and at its end
+    dy1 = np.zeros(6)
+    e1 = np.zeros(6)
+    de1 = np.zeros(6)
 
     mode = int(task[T_MODE])
     dof = int(task[T_DOF])
@@ -617,30 +717,26 @@ def run_episode(gains, p, task, waypoints, out, switch_times, rec_t, rec_ref, re
     final = task[T_FINAL]
     delay = task[T_DELAY] != 0.0
     wts = task[T_W : T_W + 6]
+    fw = task[T_FW : T_FW + 5]
+    lag = task[T_LAG : T_LAG + 2]
     n_wp = waypoints.shape[0]
     run_pos = p[P_RUN_POS]
     run_speed = p[P_RUN_SPEED]
-    zyx = p[P_ZYX] != 0.0
     n_rec_max = rec_t.shape[0]
     for j in range(n_wp):
         switch_times[j] = math.inf
 
-    # waypoint index (square); ref_int is the reference in effect over the coming step
-    idx = 0
+    idx = 0  # current waypoint (square)
     if mode == MODE_SQUARE:
         for i in range(6):
-            ref_int[i] = waypoints[0, i]
+            ref[i] = waypoints[0, i]
 
-    # Cost accumulators. Each trapezoid interval [t_k, t_k+1] uses the one-sided limits of the
-    # reference at its ends, so a step or a waypoint switch at t_k counts the old reference on
-    # the left interval and the new one on the right (SPEC 2.5: "switches just after t = 1 s").
-    iae = 0.0  # integral of sum_i w_i |r_i - y_i|
+    iae = 0.0  # integral of sum_i w_i |r_i - y_i|, trapezoid
     lse_shift = 0.0  # eTxIAE / dt = exp(lse_shift) * lse_sum, rescaled every 256 s
     lse_sum = 0.0
     effort = 0.0
     prev_effort = 0.0
-    # step metrics
-    peak = -math.inf
+    peak = -math.inf  # step metrics, as fractions of the amplitude
     t10 = math.inf
     t90 = math.inf
     t_settle = 0.0
@@ -648,31 +744,65 @@ def run_episode(gains, p, task, waypoints, out, switch_times, rec_t, rec_ref, re
     crashed = False
     completed = False
     k_end = nsteps
+    t_end = 0.0
+    t_ev = 0.0
+    s_right = 0.0
     n_rec = 0
+    n_chk = int(task[T_NCHK])
+    ye = np.zeros(6)
 
     for k in range(nsteps + 1):
         t = k * dt
-        measurement(x, zyx, meas)
-        if mode == MODE_SQUARE and t - lse_shift > 256.0:
-            new_shift = math.floor(t / 256.0) * 256.0
-            lse_sum *= math.exp(lse_shift - new_shift)
-            lse_shift = new_shift
-        ewt = math.exp(t - lse_shift) if mode == MODE_SQUARE else 0.0
-        # ---- left half of the interval that ends at t_k
+        outputs(x, p, y1, dy1)
+        if mode == MODE_SQUARE:
+            if t - lse_shift > 256.0:
+                new_shift = math.floor(t / 256.0) * 256.0
+                lse_sum *= math.exp(lse_shift - new_shift)
+                lse_shift = new_shift
+            ewt = math.exp(t - lse_shift)
+        else:
+            ewt = 0.0
         eff = 0.0
         for j in range(n):
             eff += abs(x[25 + j])
+        event = False  # a waypoint reached inside the step just integrated (square)
         if k > 0:
+            # ---- close the step [t_k-1, t_k]: PID states, then the left half of the costs
+            for i in range(6):
+                e1[i] = ref[i] - y1[i]
+                de1[i] = -dy1[i]
+            pid_step(x, gains, p, fw, dt, e0, de0, e1, de1, y0, dy0, y1, dy1)
+            if mode == MODE_SQUARE and n_chk > 1:
+                thr = final if idx == n_wp - 1 else radius
+                tau_ev = dense_event(ref, wts, thr, dt, n_chk, y0, dy0, y1, dy1, ye)
+                if tau_ev > 0.0:
+                    event = True
+                    t_ev = t - dt + tau_ev * dt
+                    switch_times[idx] = t_ev
+            if event and idx == n_wp - 1:
+                # the episode ends inside the step: trapezoid over [t_k-1, t_ev] only
+                s = 0.0
+                for i in range(6):
+                    s += wts[i] * abs(ref[i] - ye[i])
+                h = tau_ev * dt
+                e_prev = math.exp(t - dt - lse_shift)
+                iae += -0.5 * (dt - h) * s_right + 0.5 * h * s
+                lse_sum += -0.5 * (1.0 - tau_ev) * s_right * e_prev + 0.5 * tau_ev * s * math.exp(t_ev - lse_shift)
+                effort += 0.5 * h * (prev_effort + eff)
+                completed = True
+                k_end = k
+                t_end = t_ev
+                break
             s = 0.0
             for i in range(6):
-                s += wts[i] * abs(ref_int[i] - meas[i])
+                s += wts[i] * abs(e1[i])
             iae += 0.5 * dt * s
             lse_sum += 0.5 * s * ewt
             effort += 0.5 * dt * (prev_effort + eff)
         prev_effort = eff
-        # ---- step metrics on the stepped DOF, relative to the amplitude
+        # ---- step metrics on the stepped DOF
         if mode == MODE_STEP and k > kstep and amp != 0.0:
-            fr = meas[dof] / amp
+            fr = y1[dof] / amp
             tr = t - kstep * dt
             if fr > peak:
                 peak = fr
@@ -683,11 +813,11 @@ def run_episode(gains, p, task, waypoints, out, switch_times, rec_t, rec_ref, re
             if abs(fr - 1.0) > 0.02:
                 t_settle = tr
             prev_f = fr
-        # ---- crash: non-finite or runaway state
-        bad = False
-        for i in range(ns):
-            if not math.isfinite(x[i]):
-                bad = True
+        # ---- crash: a non-finite or runaway state
+        tot = 0.0  # a NaN in a PID state reaches the command, which control_sample checks
+        for i in range(13):
+            tot += x[i]
+        bad = not math.isfinite(tot)
         if abs(x[0]) > run_pos or abs(x[1]) > run_pos or abs(x[2]) > run_pos:
             bad = True
         for i in range(7, 13):
@@ -697,58 +827,67 @@ def run_episode(gains, p, task, waypoints, out, switch_times, rec_t, rec_ref, re
             crashed = True
             k_end = k
             break
-        # ---- guidance: advance the waypoint, or finish the path
+        # ---- guidance: advance the waypoint or finish (square); switch the step on (step)
         if mode == MODE_SQUARE:
-            d2 = 0.0
-            for i in range(6):
-                di = wts[i] * (ref_int[i] - meas[i])
-                d2 += di * di
-            d = math.sqrt(d2)
-            if idx == n_wp - 1:
-                if d <= final:
+            if not event:
+                d2 = 0.0
+                for i in range(6):
+                    di = wts[i] * (ref[i] - y1[i])
+                    d2 += di * di
+                d = math.sqrt(d2)
+                if idx == n_wp - 1:
+                    if d <= final:
+                        switch_times[idx] = t
+                        completed = True
+                        k_end = k
+                        t_end = t
+                elif d <= radius:
                     switch_times[idx] = t
-                    completed = True
-                    k_end = k
-            elif d <= radius:
-                switch_times[idx] = t
+                    event = True
+            if event:  # the new waypoint acts from this sample on
                 idx += 1
                 for i in range(6):
-                    ref_int[i] = waypoints[idx, i]
-        else:  # the step is on from t_step itself for the dynamics and the right interval
-            ref_int[dof] = amp if k >= kstep else 0.0
+                    ref[i] = waypoints[idx, i]
+        elif k == kstep:
+            ref[dof] = amp
         # ---- record the trail at control instants
         if k % sub == 0 and n_rec < n_rec_max:
             rec_t[n_rec] = t
             for i in range(6):
-                rec_ref[n_rec, i] = ref_int[i]
-                rec_meas[n_rec, i] = meas[i]
+                rec_ref[n_rec, i] = ref[i]
+                rec_meas[n_rec, i] = y1[i]
             for j in range(n):
                 rec_thrust[n_rec, j] = x[25 + j]
             n_rec += 1
         if completed or k == nsteps:
             break
-        # ---- right half of the interval that starts at t_k
-        s = 0.0
+        # ---- open the step [t_k, t_k+1]: right half of the costs
+        s_right = 0.0
         for i in range(6):
-            s += wts[i] * abs(ref_int[i] - meas[i])
-        iae += 0.5 * dt * s
-        lse_sum += 0.5 * s * ewt
+            y0[i] = y1[i]
+            dy0[i] = dy1[i]
+            e0[i] = ref[i] - y1[i]
+            de0[i] = -dy1[i]
+            s_right += wts[i] * abs(e0[i])
+        iae += 0.5 * dt * s_right
+        lse_sum += 0.5 * s_right * ewt
         # ---- controller sample (400 Hz) through the one-sample delay
         if k % sub == 0:
             if delay:
                 for j in range(n):
                     held[j] = stored[j]
-                ok = control_sample(x, ref_int, gains, p, stored)
+                ok = control_sample(x, gains, p, e0, y0, stored)
             else:
-                ok = control_sample(x, ref_int, gains, p, held)
+                ok = control_sample(x, gains, p, e0, y0, held)
             if not ok:
                 crashed = True
                 k_end = k
                 break
-        # ---- integrate over [t_k, t_k+1]
-        rk4_step(x, ref_int, gains, p, held, dt, fw, k1, k2, k3, k4, xt, fin)
+            generalised_force(p, held, tau_h)
+        plant_step(x, p, held, tau_h, tau_f, dt, lag, k1, k2, k3, k4, xt, tau_s)
 
-    t_end = k_end * dt
+    if not completed:
+        t_end = k_end * dt
     out[O_T_END] = t_end
     out[O_COMPLETED] = 1.0 if completed else 0.0
     out[O_CRASHED] = 1.0 if crashed else 0.0
@@ -771,7 +910,7 @@ def run_episode(gains, p, task, waypoints, out, switch_times, rec_t, rec_ref, re
         out[O_OVERSHOOT] = max(0.0, (peak - 1.0) * 100.0) if peak > -math.inf else 0.0
         out[O_RISE] = t90 - t10 if t90 < math.inf else math.inf
         out[O_SETTLING] = t_settle if abs(prev_f - 1.0) <= 0.02 else math.inf
-        out[O_SSE] = amp - meas[dof]
+        out[O_SSE] = amp - y1[dof]
     else:
         out[O_PEAK] = 0.0
         out[O_OVERSHOOT] = 0.0

@@ -82,6 +82,11 @@ class SquareTask:
         and degrees. Also the weights of the L1 error inside eTxIAE.
     max_duration_s : float
         Episode cap, s: 100 s during tuning, 300 s for the closing evaluation.
+    check_interval_s : float or None
+        The original tests the distance at each of its 1e-4 s solver steps. When the
+        integration step is longer, the outputs are interpolated between samples (cubic Hermite)
+        and tested on this grid, so that brief dips inside the radius are not missed. None
+        tests at the integration steps only.
     """
 
     waypoints: tuple[tuple[float, ...], ...] = PAPER_WAYPOINTS
@@ -89,6 +94,7 @@ class SquareTask:
     final_radius: float = 0.1
     distance_weights: tuple[float, ...] = (1.0,) * 6
     max_duration_s: float = 100.0
+    check_interval_s: float | None = 1.0e-4
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
@@ -102,6 +108,8 @@ class SquareTask:
         check_real(self.switch_radius, "switch_radius", owner, low=0.0)
         check_real(self.final_radius, "final_radius", owner, low=0.0)
         check_real(self.max_duration_s, "max_duration_s", owner, low=0.0, low_open=True)
+        if self.check_interval_s is not None:
+            check_real(self.check_interval_s, "check_interval_s", owner, low=0.0, low_open=True)
 
     @property
     def duration_s(self) -> float:
