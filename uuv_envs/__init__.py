@@ -23,5 +23,10 @@ __all__ = [
     "Trail",
     "simulate",
     "simulate_batch",
+    "ENV_IDS",
 ]
 __version__ = "0.1.0"
+
+from uuv_envs.envs import ENV_IDS, register_envs  # noqa: E402
+
+register_envs()

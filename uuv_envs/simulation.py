@@ -19,9 +19,33 @@ from uuv_envs.gains import GAIN_LABELS, N_GAINS
 from uuv_envs.params import PlantConfig
 from uuv_envs.tasks import SquareTask, StepTask, Task
 
-__all__ = ["StepMetrics", "Trail", "Episode", "EpisodeBatch", "simulate", "simulate_batch", "check_dt"]
+__all__ = ["StepMetrics", "Trail", "Episode", "EpisodeBatch", "WallTime", "simulate", "simulate_batch", "check_dt"]
 
 DEFAULT_DT = 0.0025
+
+
+class WallTime(float):
+    """Seconds of wall-clock time, a float that compares equal to any other ``WallTime``.
+
+    Timing is a measurement of the machine, not part of an episode's outcome: two runs of the
+    same gains give the same episode whatever they took, so Gymnasium's determinism check
+    (which compares ``info`` dictionaries) stays meaningful. Arithmetic is that of ``float``.
+    """
+
+    __slots__ = ()
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, WallTime):
+            return True
+        return float.__eq__(self, other)
+
+    def __ne__(self, other: object) -> bool:
+        return not self.__eq__(other)
+
+    __hash__ = float.__hash__
+
+    def __repr__(self) -> str:
+        return f"WallTime({float(self)!r})"
 
 
 @dataclass(frozen=True)
@@ -136,7 +160,7 @@ class Episode:
             "path_iae": self.path_iae,
             "waypoints_reached": self.waypoints_reached,
             "switch_times": np.asarray(self.switch_times_s),
-            "wall_time": self.wall_time_s,
+            "wall_time": WallTime(self.wall_time_s),
         }
         if self.step_metrics is not None:
             m = self.step_metrics

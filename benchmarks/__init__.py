@@ -1,0 +1,1 @@
+"""Benchmark scripts: speed of the kernel, optimiser comparisons."""

@@ -1,0 +1,1 @@
+"""Optimiser-agnostic staged tuning (see issue: tuners)."""

@@ -1,0 +1,306 @@
+"""One-step Gymnasium environments: one action is one set of PID gains, one step one episode."""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar, Sequence
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from uuv_envs._validation import as_gain_array, check_choice, check_vector
+from uuv_envs.gains import DOFS, TERMS, loop_slice, search_box
+from uuv_envs.params import PlantConfig
+from uuv_envs.simulation import DEFAULT_DT, Episode, check_dt, simulate
+from uuv_envs.tasks import PAPER_WAYPOINTS, SquareTask, StepTask, Task
+
+__all__ = ["GainTuningEnv", "UUVStepEnv", "UUVSquareEnv", "default_base_gains"]
+
+_ATTITUDE = ("roll", "pitch", "yaw")
+
+
+def default_base_gains(dof: str | None) -> np.ndarray:
+    """The paper's context for the loops an environment does not tune (SPEC 5.5).
+
+    All zeros for the attitude steps and the square; for the position steps the manual
+    attitude gains of SPEC 5.2 with the other position loops at zero.
+    """
+    from uuv_envs.gains import MANUAL_GAINS
+
+    base = np.zeros(18)
+    if dof in ("x", "y", "z"):
+        for a in _ATTITUDE:
+            base[loop_slice(a)] = MANUAL_GAINS[loop_slice(a)]
+    return base
+
+
+class GainTuningEnv(gym.Env):
+    """Shared machinery of the one-step gain-tuning environments (see the subclasses).
+
+    Subclasses provide the task; this class maps actions to the 18 gains, runs the compiled
+    kernel once per :meth:`step`, and assembles reward, observation and ``info``.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 1}
+
+    def __init__(
+        self,
+        *,
+        task: Task,
+        loops: Sequence[str],
+        base_gains: object = None,
+        default_base: np.ndarray,
+        dt: float = DEFAULT_DT,
+        plant: PlantConfig | None = None,
+        record_trail: bool = False,
+        render_mode: str | None = None,
+        log_reward: bool,
+    ) -> None:
+        owner = type(self).__name__
+        loops = tuple(loops)
+        if not loops or len(set(loops)) != len(loops):
+            raise ValueError(
+                f"The 'loops' parameter of {owner} must name distinct loops among {DOFS}. Got {loops!r} instead."
+            )
+        for d in loops:
+            check_choice(d, "loops", owner, DOFS)
+        self.loops: tuple[str, ...] = tuple(d for d in DOFS if d in loops)
+        if base_gains is None:
+            base = default_base.copy()
+        else:
+            base = np.array(check_vector(base_gains, "base_gains", owner, 18))
+        base.setflags(write=False)
+        self.base_gains: np.ndarray = base
+        self.plant: PlantConfig = PlantConfig() if plant is None else plant
+        if not isinstance(self.plant, PlantConfig):
+            raise TypeError(f"The 'plant' parameter of {owner} must be a PlantConfig. Got {plant!r} instead.")
+        self.task: Task = task
+        self.dt: float = check_dt(dt, task, self.plant)
+        if render_mode is not None:
+            check_choice(render_mode, "render_mode", owner, tuple(self.metadata["render_modes"]))
+        self.render_mode = render_mode
+        self.record_trail = bool(record_trail) or render_mode == "rgb_array"
+        self._log_reward = log_reward
+        self._slots = np.concatenate([np.arange(18)[loop_slice(d)] for d in self.loops])
+        self.action_labels: tuple[str, ...] = tuple(f"{t}_{d}" for d in self.loops for t in TERMS)
+        box = search_box(self.loops)
+        self.action_space = spaces.Box(low=box[:, 0], high=box[:, 1], dtype=np.float64)
+        self.observation_space = spaces.Box(low=-np.inf, high=np.inf, shape=(18,), dtype=np.float64)
+        self.last_episode: Episode | None = None
+
+    # ------------------------------------------------------------------ mapping
+    def gains(self, action: object) -> np.ndarray:
+        """The full 18-gain vector for ``action`` (the action's loops over ``base_gains``).
+
+        Raises
+        ------
+        ValueError
+            If ``action`` has the wrong shape or holds NaN or inf.
+        """
+        a = as_gain_array(action, self.action_labels, self._name)
+        g = self.base_gains.copy()
+        g[self._slots] = a
+        return g
+
+    @property
+    def _name(self) -> str:
+        return self.spec.id if self.spec is not None else type(self).__name__
+
+    def _observation(self) -> np.ndarray:
+        return self.base_gains.copy()
+
+    def reward_of(self, cost: float, log_cost: float) -> float:
+        """Reward of an episode: ``-cost`` for steps, ``-log_cost`` for the square."""
+        return -float(log_cost) if self._log_reward else -float(cost)
+
+    # ------------------------------------------------------------------ gymnasium API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Start a new episode; returns the constant context observation and an empty ``info``."""
+        super().reset(seed=seed)
+        return self._observation(), {}
+
+    def step(self, action: object):
+        """Simulate one whole episode under ``action`` and return ``(obs, reward, True, False, info)``."""
+        g = self.gains(action)
+        ep = simulate(g, self.task, self.plant, dt=self.dt, record_trail=self.record_trail)
+        self.last_episode = ep
+        info = ep.info()
+        info["gains"] = g
+        return self._observation(), self.reward_of(ep.cost, ep.log_cost), True, False, info
+
+    def render(self) -> np.ndarray | None:
+        """An RGB image (H, W, 3) of the last episode's trail, drawn as in the paper's figures."""
+        if self.render_mode != "rgb_array":
+            return None
+        from uuv_envs.plotting import trail_image
+
+        trail = self.last_episode.trail if self.last_episode is not None else None
+        return trail_image(trail, self.task, title=self._name)
+
+
+class UUVStepEnv(GainTuningEnv):
+    """
+    ## Description
+
+    Step tracking of one DOF of the VITA-1 underwater vehicle (Ares-Milian et al., ECC 2025):
+    from rest at the origin, the reference of one DOF steps at ``t_step_s`` = 1 s by 3 m (x, y,
+    z) or 5 deg (roll, pitch, yaw) while the other references stay 0. One :meth:`step` runs the
+    whole 20 s episode on the compiled 6-DOF plant with the six PID loops of the benchmark.
+
+    ## Action Space
+
+    ``Box(low, high, (3,), float64)``: the stepped loop's ``[kp, ki, kd]`` in physical units
+    (N/m, N/(m s), N s/m for positions; N m/deg, N m/(deg s), N m s/deg for angles). The bounds
+    are the paper's search box for that loop (SPEC 5.1). The box is only the default search
+    space: finite gains outside it are simulated as given. With ``loops=`` the action holds the
+    gains of several loops, in the order x, y, z, roll, pitch, yaw.
+
+    ## Observation Space
+
+    ``Box(-inf, inf, (18,), float64)``: the episode context, the 18 gains used for the loops
+    the action does not set (``base_gains``). It is constant: each episode is a single step.
+
+    ## Rewards
+
+    ``-cost``, the IAE of the stepped DOF over the episode (m s or deg s). ``info`` holds
+    ``cost``, ``log_cost``, ``completed``, ``completion_time``, ``crashed``, the step metrics
+    (``overshoot`` %, ``rise_time`` s, ``settling_time`` s, ``steady_state_error``, ``peak``),
+    ``thrust_effort`` (N s), ``wall_time`` (s of simulation), ``gains`` and, with
+    ``record_trail=True``, the ``trail`` (reference, measurement and thrust at 400 Hz).
+
+    ## Starting State
+
+    At rest at the origin, level, with the thrusters and PID states at zero. The 0.7 m/s current
+    of the original, fixed along body x, acts from t = 0 (see ``PlantConfig``).
+
+    ## Episode End
+
+    Every step terminates (``terminated=True``). An episode whose state goes non-finite or runs
+    away (|position| > 1 km or |velocity| > 100) stops early with ``crashed=True`` and the finite
+    cost ``2 (max(runaway_position_m, 180) + |amplitude|) duration``, worse than any episode that
+    does not crash. Nothing is ever NaN.
+
+    ## Arguments
+
+    ``gym.make("UUVStep-<dof>", base_gains=None, loops=None, duration_s=20.0, amplitude=None,
+    t_step_s=1.0, dt=2.5e-3, plant=None, record_trail=False, render_mode=None)``.
+    ``base_gains`` defaults to zeros for the attitude steps and to the manual attitude gains
+    (other position loops at zero) for the position steps, as the paper's stages ran.
+    ``dt`` must divide the 2.5 ms control period. ``plant`` is a ``PlantConfig``
+    (``PlantConfig.sound()`` for the corrected model).
+
+    ## Version History
+
+    * v0: initial release.
+    """
+
+    def __init__(
+        self,
+        *,
+        dof: str,
+        base_gains: object = None,
+        loops: Sequence[str] | None = None,
+        duration_s: float = 20.0,
+        amplitude: float | None = None,
+        t_step_s: float = 1.0,
+        dt: float = DEFAULT_DT,
+        plant: PlantConfig | None = None,
+        record_trail: bool = False,
+        render_mode: str | None = None,
+    ) -> None:
+        task = StepTask(dof=dof, amplitude=amplitude, t_step_s=t_step_s, duration_s=duration_s)
+        self.dof = task.dof
+        super().__init__(
+            task=task,
+            loops=(dof,) if loops is None else loops,
+            base_gains=base_gains,
+            default_base=default_base_gains(dof),
+            dt=dt,
+            plant=plant,
+            record_trail=record_trail,
+            render_mode=render_mode,
+            log_reward=False,
+        )
+
+
+class UUVSquareEnv(GainTuningEnv):
+    """
+    ## Description
+
+    Waypoint tracking of the diamond ("square") path of the benchmark (SPEC 3.2): eight
+    waypoints around (0, 0), (3, 3), (6, 0), (3, -3), switching when the 6-D distance in m and
+    deg is <= 0.2, ending within 0.1 of the last waypoint or at the cap (100 s by default).
+    One :meth:`step` runs the whole episode.
+
+    ## Action Space
+
+    ``Box(low, high, (18,), float64)``: all 18 gains, order x, y, z, roll, pitch, yaw, each
+    ``[kp, ki, kd]``, bounded by the paper's search box (SPEC 5.1). Finite gains outside the box
+    are simulated as given. ``loops=`` restricts the action to some loops (the others come
+    from ``base_gains``).
+
+    ## Observation Space
+
+    ``Box(-inf, inf, (18,), float64)``: the constant context ``base_gains``.
+
+    ## Rewards
+
+    ``-log_cost``, minus the natural log of eTxIAE = integral of e^t sum_i |r_i - y_i| dt
+    (computed in log space; ``info["cost"]`` is eTxIAE itself and overflows to inf only past
+    e^709). ``info`` adds ``completed``, ``completion_time`` (s, inf if not completed),
+    ``waypoints_reached``, ``switch_times``, ``path_iae``, ``crashed``, ``thrust_effort``,
+    ``wall_time``, ``gains`` and, with ``record_trail=True``, the ``trail``.
+
+    ## Starting State
+
+    At rest at the origin (also the last waypoint), level, thrusters and PID states at zero.
+
+    ## Episode End
+
+    Every step terminates. A crashed episode (non-finite or runaway state) stops early with
+    ``crashed=True`` and ``log_cost = max_duration_s + log(2 sum_i w_i bound_i)``, worse than
+    any episode that does not crash.
+
+    ## Arguments
+
+    ``gym.make("UUVSquare", base_gains=None, loops=None, max_duration_s=100.0,
+    waypoints=PAPER_WAYPOINTS, switch_radius=0.2, final_radius=0.1, dt=2.5e-3, plant=None,
+    record_trail=False, render_mode=None)``.
+
+    ## Version History
+
+    * v0: initial release.
+    """
+
+    def __init__(
+        self,
+        *,
+        base_gains: object = None,
+        loops: Sequence[str] | None = None,
+        max_duration_s: float = 100.0,
+        waypoints: Sequence[Sequence[float]] = PAPER_WAYPOINTS,
+        switch_radius: float = 0.2,
+        final_radius: float = 0.1,
+        dt: float = DEFAULT_DT,
+        plant: PlantConfig | None = None,
+        record_trail: bool = False,
+        render_mode: str | None = None,
+    ) -> None:
+        task = SquareTask(
+            waypoints=tuple(tuple(w) for w in waypoints),
+            switch_radius=switch_radius,
+            final_radius=final_radius,
+            max_duration_s=max_duration_s,
+        )
+        super().__init__(
+            task=task,
+            loops=DOFS if loops is None else loops,
+            base_gains=base_gains,
+            default_base=default_base_gains(None),
+            dt=dt,
+            plant=plant,
+            record_trail=record_trail,
+            render_mode=render_mode,
+            log_reward=True,
+        )
+
