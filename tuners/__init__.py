@@ -1,1 +1,36 @@
-"""Optimiser-agnostic staged tuning (see issue: tuners)."""
+"""Optimiser-agnostic staged tuning of the six PID loops: plans, one loop, many backends.
+
+>>> import tuners
+>>> result = tuners.run_plan("paper-staged", "gp-bo", seed=0)
+>>> result.closing_of("tuned").completion_time_s
+"""
+
+from tuners.loop import StageContext, run_stage, stage_seed
+from tuners.optimizer import Optimizer, make_optimizer, optimizer_names, register_optimizer
+from tuners.plans import PLANS, Plan, Stage, get_plan, load_plan, plan_names
+from tuners.results import ClosingEvaluation, Evaluation, PlanResult, StageResult
+from tuners.runner import closing_evaluation, run_plan
+from tuners.space import SearchSpace
+
+__all__ = [
+    "Optimizer",
+    "register_optimizer",
+    "make_optimizer",
+    "optimizer_names",
+    "Stage",
+    "Plan",
+    "PLANS",
+    "get_plan",
+    "load_plan",
+    "plan_names",
+    "SearchSpace",
+    "StageContext",
+    "run_stage",
+    "stage_seed",
+    "run_plan",
+    "closing_evaluation",
+    "Evaluation",
+    "StageResult",
+    "ClosingEvaluation",
+    "PlanResult",
+]

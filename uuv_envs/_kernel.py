@@ -424,18 +424,17 @@ def vehicle_derivatives(x, p, tau, dx):
     e5 = (p[P_DL + 5] + p[P_DQ + 5] * abs(rr)) * rr
 
     # --- restoring forces -g(eta) (SPEC 2.4): rotate NED z into body axes with conj(q)/|q|.
-    nrm = math.sqrt(nq)
-    s0 = q0 / nrm
-    s1 = -q1 / nrm
-    s2 = -q2 / nrm
-    s3 = -q3 / nrm
+    # with s = conj(q)/|q|: s_i s_j = +-q_i q_j / |q|^2
+    inv_nrm = 1.0 / math.sqrt(nq)
+    inv_nq = inv_nrm * inv_nrm
+    qv2 = q1 * q1 + q2 * q2 + q3 * q3
     if p[P_REST_EXACT] != 0.0:
-        sc = s0 * s0 - (s1 * s1 + s2 * s2 + s3 * s3)
+        sc = (q0 * q0 - qv2) * inv_nq
     else:  # the original's (q0 - |qv|) in place of (q0^2 - |qv|^2), SPEC 7.3
-        sc = s0 - math.sqrt(s1 * s1 + s2 * s2 + s3 * s3)
-    gb0 = 2.0 * (s1 * s3 + s0 * s2)
-    gb1 = 2.0 * (s2 * s3 - s0 * s1)
-    gb2 = sc + 2.0 * s3 * s3
+        sc = (q0 - math.sqrt(qv2)) * inv_nrm
+    gb0 = 2.0 * (q1 * q3 - q0 * q2) * inv_nq
+    gb1 = 2.0 * (q2 * q3 + q0 * q1) * inv_nq
+    gb2 = sc + 2.0 * q3 * q3 * inv_nq
     wb = p[P_WB]
     hx = p[P_H]
     hy = p[P_H + 1]

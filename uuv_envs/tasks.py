@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Union
 
 import numpy as np
 
@@ -122,4 +121,4 @@ class SquareTask:
         return np.array(self.waypoints, dtype=float)
 
 
-Task = Union[StepTask, SquareTask]
+Task = StepTask | SquareTask

@@ -1,0 +1,61 @@
+"""Shared fixtures of the uuv_envs test suite: the recorded Simulink runs and a few helpers."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+DATA = Path(__file__).parent / "data"
+
+
+def _host_contracts_fma() -> bool:
+    """Whether numba compiles for a CPU with fused multiply-add (the FMA-contraction xfails)."""
+    cpu = os.environ.get("NUMBA_CPU_NAME", "host")
+    if cpu not in ("", "host"):
+        return False
+    try:
+        import llvmlite.binding as llvm
+
+        return bool(llvm.get_host_cpu_features().get("fma", False))
+    except Exception:  # pragma: no cover - the marker is then conservative
+        return False
+
+
+#: True where ``simulate`` and ``simulate_batch`` are compiled with FMA contraction (see
+#: ``test_simulation.py::test_simulate_batch_bit_identical_for_all_loops``).
+HOST_FMA = _host_contracts_fma()
+
+
+def full_gains(run: dict) -> np.ndarray:
+    """The (n, 18) gain vectors of a recorded run: base_gains with the tuned slots replaced."""
+    base = np.asarray(run["base_gains"], dtype=float)
+    mask = np.asarray(run["tuned_mask"], dtype=bool)
+    g = np.tile(base, (len(run["evaluations"]), 1))
+    g[:, mask] = np.array([e["gains"] for e in run["evaluations"]], dtype=float)
+    return g
+
+
+def recorded_costs(run: dict) -> np.ndarray:
+    return np.array([e["cost"] for e in run["evaluations"]], dtype=float)
+
+
+@pytest.fixture(scope="session")
+def simulink_runs() -> list[dict]:
+    """The runs of ``tests/data/simulink_runs.json`` (1,674 evaluations of the original model)."""
+    with open(DATA / "simulink_runs.json") as fh:
+        return json.load(fh)["runs"]
+
+
+@pytest.fixture(scope="session")
+def step_runs(simulink_runs) -> list[dict]:
+    return [r for r in simulink_runs if r["task"] == "step"]
+
+
+@pytest.fixture(scope="session")
+def square_run(simulink_runs) -> dict:
+    (run,) = [r for r in simulink_runs if r["task"] == "square"]
+    return run

@@ -1,0 +1,1 @@
+"""Optimiser backends: one small adapter per library (see :mod:`tuners.optimizer`)."""

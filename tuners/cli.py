@@ -1,0 +1,116 @@
+"""``uuv-tune``: run a tuning plan with one optimiser, write a JSON record and figures.
+
+Example: ``uuv-tune --plan paper-staged --optimizer gp-bo --seed 0 --out runs/``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from tuners.optimizer import check_optimizer_name, optimizer_names
+from tuners.plans import get_plan, plan_names
+
+__all__ = ["main"]
+
+
+def _options(text: str | None) -> dict:
+    if not text:
+        return {}
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(
+            f"--options must be a JSON object, e.g. '{{\"transform\": \"log\"}}'. Got {text!r} ({exc.msg})."
+        ) from None
+    if not isinstance(value, dict):
+        raise ValueError(f"--options must be a JSON object. Got {text!r} instead.")
+    return value
+
+
+def _summary(result) -> str:
+    head = (
+        f"{'stage':<8} {'evals':>6} {'best cost':>12} {'threshold':>10} {'reached':>8} "
+        f"{'sim [s]':>8} {'opt [s]':>8} {'stop':>10}"
+    )
+    lines = [head, "-" * len(head)]
+    for s in result.stages:
+        thr = "-" if s.cost_threshold is None else f"{s.cost_threshold:.4g}"
+        lines.append(
+            f"{s.stage:<8} {s.n_evaluations:>6} {s.best_cost:>12.5g} {thr:>10} {str(s.threshold_reached):>8} "
+            f"{s.sim_time_s:>8.2f} {s.opt_time_s:>8.2f} {s.stop_reason:>10}"
+        )
+    lines.append(
+        f"{'total':<8} {result.n_evaluations:>6} {'':>12} {'':>10} {'':>8} {result.sim_time_s:>8.2f} "
+        f"{result.opt_time_s:>8.2f}   wall {result.wall_time_s:.1f} s"
+    )
+    if result.closing:
+        lines.append("")
+        lines.append(f"closing square evaluation (cap {result.closing[0].cap_s:g} s):")
+        for c in result.closing:
+            t = f"{c.completion_time_s:.2f} s" if c.completed else "not completed"
+            lines.append(f"  {c.label:<7} eTxIAE {c.cost:.4g}  (ln {c.log_cost:.2f}), completion {t}")
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="uuv-tune", description=__doc__.splitlines()[0])
+    parser.add_argument("--plan", default="paper-staged", help=f"{', '.join(plan_names())} or a .toml plan file")
+    parser.add_argument("--optimizer", default="gp-bo", help=", ".join(optimizer_names()))
+    parser.add_argument("--seed", type=int, default=0, help="run seed (default 0)")
+    parser.add_argument("--out", type=Path, default=Path("runs"), help="output folder (default runs/)")
+    parser.add_argument("--workers", type=int, default=1, help="processes for independent stages (default 1)")
+    parser.add_argument("--budget-scale", type=float, default=1.0, help="multiply every stage budget (quick runs)")
+    parser.add_argument("--options", default=None, help="backend options as JSON, e.g. '{\"transform\": \"log\"}'")
+    parser.add_argument("--closing-cap", type=float, default=300.0, help="cap of the closing square run, s")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    args = parser.parse_args(argv)
+    try:
+        plan = get_plan(args.plan)
+        optimizer = check_optimizer_name(args.optimizer)
+        options = _options(args.options)
+        if args.seed < 0:
+            raise ValueError(f"--seed must be >= 0. Got {args.seed} instead.")
+        if args.workers < 1:
+            raise ValueError(f"--workers must be >= 1. Got {args.workers} instead.")
+        if not (math.isfinite(args.closing_cap) and args.closing_cap > 0):
+            raise ValueError(f"--closing-cap must be > 0 s. Got {args.closing_cap} instead.")
+        if args.budget_scale != 1.0:
+            plan = plan.with_budget_scale(args.budget_scale)
+    except ValueError as exc:
+        parser.error(str(exc))
+    run_dir = args.out / f"{plan.name}_{optimizer}_seed{args.seed}"
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        probe = run_dir / ".write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        parser.error(f"--out {str(args.out)!r} is not a writable folder: {exc.strerror}.")
+
+    from tuners.figures import save_run_figures
+    from tuners.runner import run_plan
+
+    result = run_plan(
+        plan,
+        optimizer,
+        seed=args.seed,
+        workers=args.workers,
+        options=options,
+        progress=not args.no_progress,
+        closing_cap_s=args.closing_cap,
+    )
+    path = result.save(run_dir / "result.json")
+    figures = save_run_figures(result, run_dir)
+    print()
+    print(_summary(result))
+    print(f"\nwrote {path} and {', '.join(p.name for p in figures)} in {run_dir}/")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,329 @@
+"""Tuning plans: stages (one optimisation problem each) and the dependencies between them.
+
+Built in, exactly as the paper ran them (SPEC 5.5): ``paper-staged`` (roll, pitch and yaw steps
+at 200 evaluations each with every other gain at zero; then x, y and z steps at 100 each with
+the tuned attitude gains and the other position loops at zero) and ``paper-simultaneous``
+(all 18 gains on the square path, 1000 evaluations). Plans can also be read from TOML
+(:func:`load_plan`; the schema is in the README).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uuv_envs._validation import did_you_mean
+from uuv_envs.envs import ENV_IDS
+from uuv_envs.gains import DOFS, loop_slice, search_box
+
+__all__ = ["Stage", "Plan", "PLANS", "get_plan", "load_plan", "plan_from_dict", "plan_names"]
+
+# SPEC 4.4: per-DOF thresholds of the step stages and of the path.
+PAPER_THRESHOLDS = {"x": 3.82, "y": 3.71, "z": 3.31, "roll": 2.14, "pitch": 2.67, "yaw": 2.54}
+PAPER_PATH_THRESHOLD = 6e21
+
+
+def _env_loops(env_id: str) -> tuple[str, ...]:
+    return DOFS if env_id == "UUVSquare" else (env_id.split("-", 1)[1],)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Stage:
+    """One optimisation problem of a plan.
+
+    Parameters
+    ----------
+    name : str
+        Unique within the plan.
+    env_id : str
+        A registered environment (``UUVStep-<dof>`` or ``UUVSquare``).
+    env_kwargs : mapping
+        Keyword arguments of ``gym.make`` (e.g. ``duration_s``, ``max_duration_s``, ``dt``).
+    loops : tuple of str or None
+        The loops this stage tunes, in the order x, y, z, roll, pitch, yaw; None means the
+        environment's own (the stepped loop, or all six for the square).
+    box : tuple of (low, high) or None
+        Search box of the tuned gains (3 per loop, physical units); None is the paper's box.
+    base_gains : tuple of 18 floats
+        Gains of every loop the stage does not tune and does not inherit; zeros by default.
+    inherit : tuple of str
+        Earlier stages whose best gains fill the loops they tuned (the paper's hand-off from
+        the attitude to the position stages). These are the stage's dependencies.
+    max_evaluations : int
+        Evaluation budget (>= 1).
+    cost_threshold : float or None
+        Stop as soon as the best cost is strictly below this (SPEC 4.4); None never stops early.
+    initial_points : tuple of gain rows
+        Gains evaluated first, before the optimiser proposes anything (counted in the budget).
+    """
+
+    name: str
+    env_id: str
+    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+    loops: tuple[str, ...] | None = None
+    box: tuple[tuple[float, float], ...] | None = None
+    base_gains: tuple[float, ...] = (0.0,) * 18
+    inherit: tuple[str, ...] = ()
+    max_evaluations: int
+    cost_threshold: float | None = None
+    initial_points: tuple[tuple[float, ...], ...] = ()
+
+    def __post_init__(self) -> None:
+        owner = f"Stage {self.name!r}"
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"The 'name' parameter of Stage must be a non-empty str. Got {self.name!r} instead.")
+        if self.env_id not in ENV_IDS:
+            raise ValueError(
+                f"The 'env_id' parameter of {owner} must be one of {', '.join(ENV_IDS)}. Got {self.env_id!r} instead."
+                + did_you_mean(str(self.env_id), ENV_IDS)
+            )
+        if not isinstance(self.env_kwargs, Mapping):
+            raise TypeError(f"The 'env_kwargs' parameter of {owner} must be a mapping. Got {self.env_kwargs!r} instead.")
+        object.__setattr__(self, "env_kwargs", dict(self.env_kwargs))
+        loops = _env_loops(self.env_id) if self.loops is None else tuple(self.loops)
+        bad = [d for d in loops if d not in DOFS]
+        if bad or not loops or len(set(loops)) != len(loops):
+            raise ValueError(
+                f"The 'loops' parameter of {owner} must name distinct loops among {DOFS}. Got {self.loops!r} instead."
+                + (did_you_mean(str(bad[0]), DOFS) if bad else "")
+            )
+        object.__setattr__(self, "loops", tuple(d for d in DOFS if d in loops))
+        if isinstance(self.max_evaluations, bool) or not isinstance(self.max_evaluations, (int, np.integer)):
+            raise TypeError(
+                f"The 'max_evaluations' parameter of {owner} must be an int >= 1. Got {self.max_evaluations!r} instead."
+            )
+        if self.max_evaluations < 1:
+            raise ValueError(
+                f"The 'max_evaluations' parameter of {owner} must be an int >= 1. Got {self.max_evaluations!r} instead."
+            )
+        if self.cost_threshold is not None:
+            t = self.cost_threshold
+            if isinstance(t, bool) or not isinstance(t, (int, float)) or not (math.isfinite(t) and t > 0):
+                raise ValueError(
+                    f"The 'cost_threshold' parameter of {owner} must be a finite float > 0 or None. Got {t!r} instead."
+                )
+        base = np.asarray(self.base_gains, dtype=float)
+        if base.shape != (18,) or not np.all(np.isfinite(base)):
+            raise ValueError(
+                f"The 'base_gains' parameter of {owner} must be 18 finite gains. Got {self.base_gains!r} instead."
+            )
+        object.__setattr__(self, "base_gains", tuple(float(v) for v in base))
+        d = 3 * len(self.loops)
+        if self.box is not None:
+            box = np.asarray(self.box, dtype=float)
+            if box.shape != (d, 2) or not np.all(np.isfinite(box)) or np.any(box[:, 0] >= box[:, 1]):
+                raise ValueError(
+                    f"The 'box' parameter of {owner} must be {d} finite [low, high] rows with low < high. "
+                    f"Got {self.box!r} instead."
+                )
+            object.__setattr__(self, "box", tuple((float(a), float(b)) for a, b in box))
+        pts = np.asarray(self.initial_points, dtype=float).reshape(-1, d) if len(self.initial_points) else np.zeros((0, d))
+        if len(self.initial_points) and (
+            np.asarray(self.initial_points, dtype=float).shape != (len(self.initial_points), d) or not np.all(np.isfinite(pts))
+        ):
+            raise ValueError(
+                f"The 'initial_points' parameter of {owner} must be rows of {d} finite gains. "
+                f"Got {self.initial_points!r} instead."
+            )
+        object.__setattr__(self, "initial_points", tuple(tuple(float(v) for v in row) for row in pts))
+        if isinstance(self.inherit, str) or not all(isinstance(s, str) for s in self.inherit):
+            raise TypeError(f"The 'inherit' parameter of {owner} must be a tuple of stage names. Got {self.inherit!r} instead.")
+        object.__setattr__(self, "inherit", tuple(self.inherit))
+
+    @property
+    def search_box(self) -> np.ndarray:
+        """The search box, shape (3 len(loops), 2)."""
+        return np.asarray(self.box, dtype=float) if self.box is not None else search_box(self.loops)
+
+    @property
+    def slots(self) -> np.ndarray:
+        """Indices of the tuned gains in the 18-vector."""
+        return np.concatenate([np.arange(18)[loop_slice(d)] for d in self.loops])
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Stages plus their dependencies (``Stage.inherit``); stages are listed in a valid order.
+
+    Stages whose dependencies all lie in earlier waves form a wave (:meth:`waves`) and can run
+    concurrently; the result is the same as running them in sequence.
+    """
+
+    name: str
+    stages: tuple[Stage, ...]
+
+    def __post_init__(self) -> None:
+        if not self.stages:
+            raise ValueError(f"The 'stages' of Plan {self.name!r} must hold at least one Stage. Got () instead.")
+        seen: set[str] = set()
+        for st in self.stages:
+            if not isinstance(st, Stage):
+                raise TypeError(f"The 'stages' of Plan {self.name!r} must be Stage objects. Got {st!r} instead.")
+            if st.name in seen:
+                raise ValueError(f"Plan {self.name!r} has two stages named {st.name!r}; stage names must be unique.")
+            for dep in st.inherit:
+                if dep not in seen:
+                    known = sorted(seen)
+                    raise ValueError(
+                        f"Stage {st.name!r} of plan {self.name!r} inherits from {dep!r}, which is not an earlier stage "
+                        f"(earlier stages: {known})." + did_you_mean(dep, known)
+                    )
+            seen.add(st.name)
+        object.__setattr__(self, "stages", tuple(self.stages))
+
+    def stage(self, name: str) -> Stage:
+        """The stage called ``name``."""
+        for st in self.stages:
+            if st.name == name:
+                return st
+        names = [s.name for s in self.stages]
+        raise KeyError(f"Plan {self.name!r} has no stage {name!r}." + did_you_mean(name, names))
+
+    def waves(self) -> list[tuple[Stage, ...]]:
+        """Groups of stages that depend only on stages of earlier groups, in order."""
+        level: dict[str, int] = {}
+        for st in self.stages:
+            level[st.name] = 1 + max((level[d] for d in st.inherit), default=-1)
+        n = max(level.values()) + 1
+        return [tuple(s for s in self.stages if level[s.name] == i) for i in range(n)]
+
+    def with_budget_scale(self, scale: float, *, minimum: int = 5) -> Plan:
+        """A copy with every budget multiplied by ``scale`` (at least ``minimum``), for quick runs."""
+        from dataclasses import replace
+
+        if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0):
+            raise ValueError(f"The 'scale' parameter of Plan.with_budget_scale must be a float > 0. Got {scale!r} instead.")
+        stages = tuple(
+            replace(s, max_evaluations=max(minimum, int(round(s.max_evaluations * scale)))) for s in self.stages
+        )
+        return Plan(name=self.name, stages=stages)
+
+
+def _paper_staged() -> Plan:
+    att = tuple(
+        Stage(name=d, env_id=f"UUVStep-{d}", max_evaluations=200, cost_threshold=PAPER_THRESHOLDS[d])
+        for d in ("roll", "pitch", "yaw")
+    )
+    pos = tuple(
+        Stage(
+            name=d,
+            env_id=f"UUVStep-{d}",
+            inherit=("roll", "pitch", "yaw"),
+            max_evaluations=100,
+            cost_threshold=PAPER_THRESHOLDS[d],
+        )
+        for d in ("x", "y", "z")
+    )
+    return Plan(name="paper-staged", stages=att + pos)
+
+
+def _paper_simultaneous() -> Plan:
+    return Plan(
+        name="paper-simultaneous",
+        stages=(Stage(name="square", env_id="UUVSquare", max_evaluations=1000, cost_threshold=PAPER_PATH_THRESHOLD),),
+    )
+
+
+PLANS: dict[str, Plan] = {"paper-staged": _paper_staged(), "paper-simultaneous": _paper_simultaneous()}
+
+
+def plan_names() -> tuple[str, ...]:
+    """Names of the built-in plans."""
+    return tuple(PLANS)
+
+
+def get_plan(name: str) -> Plan:
+    """A built-in plan by name, or a plan read from a ``.toml`` file path."""
+    if name in PLANS:
+        return PLANS[name]
+    if isinstance(name, str) and name.endswith(".toml"):
+        return load_plan(name)
+    options = ", ".join(repr(n) for n in PLANS)
+    raise ValueError(
+        f"The 'plan' parameter must be one of {options} or a path to a .toml plan file. Got {name!r} instead."
+        + did_you_mean(str(name), PLANS)
+    )
+
+
+_STAGE_FIELDS = {
+    "name",
+    "env",
+    "env_kwargs",
+    "loops",
+    "box",
+    "base_gains",
+    "inherit",
+    "max_evaluations",
+    "cost_threshold",
+    "initial_points",
+}
+
+
+def plan_from_dict(data: Mapping[str, Any], *, source: str = "plan") -> Plan:
+    """Build a plan from the TOML schema (see the README); errors name the bad field."""
+    if not isinstance(data, Mapping):
+        raise ValueError(f"{source}: a plan must be a table. Got {type(data).__name__} instead.")
+    unknown = set(data) - {"name", "stages"}
+    if unknown:
+        key = sorted(unknown)[0]
+        raise ValueError(f"{source}: unknown top-level field {key!r}." + did_you_mean(key, ("name", "stages")))
+    name = data.get("name", Path(source).stem)
+    raw = data.get("stages")
+    if not isinstance(raw, Sequence) or isinstance(raw, str) or not raw:
+        raise ValueError(f"{source}: field 'stages' must be a non-empty array of tables ([[stages]]). Got {raw!r} instead.")
+    stages = []
+    for i, st in enumerate(raw):
+        where = f"{source}: stages[{i}]"
+        if not isinstance(st, Mapping):
+            raise ValueError(f"{where} must be a table. Got {st!r} instead.")
+        unknown = set(st) - _STAGE_FIELDS
+        if unknown:
+            key = sorted(unknown)[0]
+            raise ValueError(f"{where}: unknown field {key!r}." + did_you_mean(key, _STAGE_FIELDS))
+        for required in ("name", "env", "max_evaluations"):
+            if required not in st:
+                raise ValueError(f"{where}: missing required field {required!r}.")
+        kwargs: dict[str, Any] = {
+            "name": st["name"],
+            "env_id": st["env"],
+            "max_evaluations": st["max_evaluations"],
+        }
+        for key in ("env_kwargs", "cost_threshold"):
+            if key in st:
+                kwargs[key] = st[key]
+        for key in ("loops", "inherit"):
+            if key in st:
+                kwargs[key] = tuple(st[key])
+        for key in ("box", "initial_points"):
+            if key in st:
+                kwargs[key] = tuple(tuple(row) for row in st[key])
+        if "base_gains" in st:
+            kwargs["base_gains"] = tuple(st["base_gains"])
+        try:
+            stages.append(Stage(**kwargs))
+        except (TypeError, ValueError) as exc:
+            raise type(exc)(f"{where}: {exc}") from None
+    try:
+        return Plan(name=str(name), stages=tuple(stages))
+    except (TypeError, ValueError) as exc:
+        raise type(exc)(f"{source}: {exc}") from None
+
+
+def load_plan(path: str | Path) -> Plan:
+    """Read a plan from a TOML file (schema in the README)."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ValueError(f"The plan file {str(path)!r} cannot be read: {exc.strerror}.") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"The plan file {str(path)!r} is not valid TOML: {exc}.") from None
+    return plan_from_dict(data, source=str(path))

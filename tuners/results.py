@@ -1,0 +1,226 @@
+"""Result records of a tuning run: every evaluation, each stage, the whole plan (JSON-able)."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["Evaluation", "StageResult", "ClosingEvaluation", "PlanResult", "SCHEMA_VERSION"]
+
+SCHEMA_VERSION = 1
+
+
+def _num(v: float) -> float | str:
+    """JSON has no inf/nan: store them as strings."""
+    v = float(v)
+    if math.isfinite(v):
+        return v
+    return "inf" if v > 0 else ("-inf" if v < 0 else "nan")
+
+
+def _unnum(v: float | str) -> float:
+    return float(v)
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """One evaluation of a stage.
+
+    Attributes
+    ----------
+    index : int
+        0-based position in the stage.
+    gains : tuple of float
+        The tuned gains, physical units (order of the stage's loops, kp, ki, kd each).
+    cost, log_cost : float
+        The stage's cost and its natural log (crash penalty if ``crashed``).
+    crashed, completed : bool
+    sim_time_s, opt_time_s : float
+        Simulation and optimiser wall time attributed to this evaluation, s.
+    """
+
+    index: int
+    gains: tuple[float, ...]
+    cost: float
+    log_cost: float
+    crashed: bool
+    completed: bool
+    sim_time_s: float
+    opt_time_s: float
+
+
+@dataclass(frozen=True)
+class StageResult:
+    """Outcome of one stage; ``stop_reason`` is ``'threshold'``, ``'budget'`` or ``'optimizer'``."""
+
+    stage: str
+    env_id: str
+    loops: tuple[str, ...]
+    optimizer: str
+    seed: int
+    evaluations: tuple[Evaluation, ...]
+    best_index: int
+    best_gains: tuple[float, ...]
+    full_gains: tuple[float, ...]
+    best_cost: float
+    best_log_cost: float
+    cost_threshold: float | None
+    threshold_reached: bool
+    max_evaluations: int
+    stop_reason: str
+    sim_time_s: float
+    opt_time_s: float
+    wall_time_s: float
+
+    @property
+    def n_evaluations(self) -> int:
+        """Evaluations used."""
+        return len(self.evaluations)
+
+    def best_so_far(self, log: bool = False) -> np.ndarray:
+        """Running minimum of the cost (or log cost), shape (n_evaluations,)."""
+        v = np.array([e.log_cost if log else e.cost for e in self.evaluations])
+        return np.minimum.accumulate(v)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "evaluations"}
+        d["n_evaluations"] = self.n_evaluations
+        for k in ("best_cost", "best_log_cost"):
+            d[k] = _num(d[k])
+        d["evaluations"] = [
+            {**asdict(e), "cost": _num(e.cost), "log_cost": _num(e.log_cost)} for e in self.evaluations
+        ]
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> StageResult:
+        evs = tuple(
+            Evaluation(**{**e, "gains": tuple(e["gains"]), "cost": _unnum(e["cost"]), "log_cost": _unnum(e["log_cost"])})
+            for e in d["evaluations"]
+        )
+        kw = {f.name: d[f.name] for f in fields(cls) if f.name != "evaluations"}
+        kw.update(
+            evaluations=evs,
+            loops=tuple(d["loops"]),
+            best_gains=tuple(d["best_gains"]),
+            full_gains=tuple(d["full_gains"]),
+            best_cost=_unnum(d["best_cost"]),
+            best_log_cost=_unnum(d["best_log_cost"]),
+        )
+        return cls(**kw)
+
+
+@dataclass(frozen=True)
+class ClosingEvaluation:
+    """A gain set flown on ``UUVSquare`` with a long cap, as the paper's performance table."""
+
+    label: str
+    gains: tuple[float, ...]
+    cost: float
+    log_cost: float
+    completed: bool
+    completion_time_s: float
+    crashed: bool
+    cap_s: float
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        for k in ("cost", "log_cost", "completion_time_s"):
+            d[k] = _num(d[k])
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> ClosingEvaluation:
+        return cls(
+            **{
+                **d,
+                "gains": tuple(d["gains"]),
+                "cost": _unnum(d["cost"]),
+                "log_cost": _unnum(d["log_cost"]),
+                "completion_time_s": _unnum(d["completion_time_s"]),
+            }
+        )
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """Outcome of a whole plan: its stages, the final 18 gains and the closing evaluations."""
+
+    plan: str
+    optimizer: str
+    seed: int
+    stages: tuple[StageResult, ...]
+    final_gains: tuple[float, ...]
+    closing: tuple[ClosingEvaluation, ...]
+    wall_time_s: float
+    options: dict[str, Any]
+
+    @property
+    def n_evaluations(self) -> int:
+        """Evaluations over all stages."""
+        return sum(s.n_evaluations for s in self.stages)
+
+    @property
+    def sim_time_s(self) -> float:
+        """Simulation wall time summed over stages, s."""
+        return sum(s.sim_time_s for s in self.stages)
+
+    @property
+    def opt_time_s(self) -> float:
+        """Optimiser wall time summed over stages, s."""
+        return sum(s.opt_time_s for s in self.stages)
+
+    def closing_of(self, label: str) -> ClosingEvaluation:
+        """The closing evaluation labelled ``label`` (``'tuned'`` or ``'manual'``)."""
+        for c in self.closing:
+            if c.label == label:
+                return c
+        raise KeyError(label)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "schema_version": SCHEMA_VERSION,
+            "plan": self.plan,
+            "optimizer": self.optimizer,
+            "seed": self.seed,
+            "options": self.options,
+            "n_evaluations": self.n_evaluations,
+            "sim_time_s": self.sim_time_s,
+            "opt_time_s": self.opt_time_s,
+            "wall_time_s": self.wall_time_s,
+            "final_gains": list(self.final_gains),
+            "closing": [c.to_dict() for c in self.closing],
+            "stages": [s.to_dict() for s in self.stages],
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> PlanResult:
+        return cls(
+            plan=d["plan"],
+            optimizer=d["optimizer"],
+            seed=d["seed"],
+            stages=tuple(StageResult.from_dict(s) for s in d["stages"]),
+            final_gains=tuple(d["final_gains"]),
+            closing=tuple(ClosingEvaluation.from_dict(c) for c in d["closing"]),
+            wall_time_s=d["wall_time_s"],
+            options=d.get("options", {}),
+        )
+
+    def save(self, path: str | Path) -> Path:
+        """Write the JSON record atomically (temporary file, then rename)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(path.name + ".tmp")
+        tmp.write_text(json.dumps(self.to_dict(), indent=1))
+        tmp.replace(path)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> PlanResult:
+        """Read a record written by :meth:`save`."""
+        return cls.from_dict(json.loads(Path(path).read_text()))

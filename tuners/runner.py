@@ -1,0 +1,190 @@
+"""Run a whole plan: stages in dependency order (concurrently where allowed), then the closing test."""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Mapping
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
+from typing import Any
+
+import numpy as np
+
+from tuners.loop import run_stage
+from tuners.optimizer import check_optimizer_name
+from tuners.plans import Plan, Stage, get_plan
+from tuners.results import ClosingEvaluation, PlanResult, StageResult
+from uuv_envs import MANUAL_GAINS, SquareTask, simulate
+from uuv_envs.gains import loop_slice
+
+__all__ = ["run_plan", "closing_evaluation", "assemble_gains", "single_thread_env"]
+
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
+
+
+@contextmanager
+def single_thread_env():
+    """Environment for worker processes: one thread each for numba, BLAS and torch."""
+    saved = {k: os.environ.get(k) for k in _THREAD_VARS}
+    os.environ.update({k: "1" for k in _THREAD_VARS})
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _worker_init() -> None:
+    import numba
+
+    numba.set_num_threads(1)
+    try:  # torch, if the RL extra is installed
+        import torch
+
+        torch.set_num_threads(1)
+    except ImportError:
+        pass
+
+
+def _inherited(stage: Stage, done: Mapping[str, StageResult]) -> dict[str, np.ndarray]:
+    out: dict[str, np.ndarray] = {}
+    for dep in stage.inherit:
+        r = done[dep]
+        full = np.asarray(r.full_gains)
+        for loop in r.loops:
+            out[loop] = full[loop_slice(loop)]
+    return out
+
+
+def assemble_gains(plan: Plan, results: Mapping[str, StageResult]) -> np.ndarray:
+    """The final 18 gains: each stage's best gains in the loops it tuned, later stages last.
+
+    Loops no stage tuned keep the first stage's base gains.
+    """
+    g = np.array(plan.stages[0].base_gains, dtype=float)
+    for st in plan.stages:
+        full = np.asarray(results[st.name].full_gains)
+        for loop in st.loops:
+            g[loop_slice(loop)] = full[loop_slice(loop)]
+    return g
+
+
+def closing_evaluation(gains: np.ndarray, label: str, *, cap_s: float = 300.0) -> ClosingEvaluation:
+    """Fly ``gains`` on the square path with a ``cap_s`` cap (the paper's performance table)."""
+    ep = simulate(gains, SquareTask(max_duration_s=cap_s))
+    return ClosingEvaluation(
+        label=label,
+        gains=tuple(float(v) for v in gains),
+        cost=ep.cost,
+        log_cost=ep.log_cost,
+        completed=ep.completed,
+        completion_time_s=ep.completion_time_s,
+        crashed=ep.crashed,
+        cap_s=cap_s,
+    )
+
+
+def run_plan(
+    plan: Plan | str,
+    optimizer: str = "gp-bo",
+    *,
+    seed: int = 0,
+    workers: int = 1,
+    options: Mapping[str, Any] | None = None,
+    progress: bool = False,
+    closing_cap_s: float | None = 300.0,
+) -> PlanResult:
+    """Run every stage of ``plan`` with ``optimizer`` and evaluate the final gains.
+
+    Parameters
+    ----------
+    plan : Plan or str
+        A plan, a built-in plan name (``'paper-staged'``, ``'paper-simultaneous'``) or a TOML path.
+    optimizer : str
+        A registered backend (``'gp-bo'``, ``'tpe'``, ``'cmaes'``, ``'random'``, ``'rl'`` or a user's).
+    seed : int
+        Run seed (each stage derives its own, see :func:`tuners.loop.stage_seed`).
+    workers : int
+        Processes for stages that do not depend on each other (the three attitude stages, then
+        the three position stages of ``paper-staged``); each worker runs one thread. The result
+        is identical to ``workers=1``.
+    options : mapping, optional
+        Keyword options of the backend.
+    progress : bool
+        tqdm bars per stage.
+    closing_cap_s : float or None
+        Cap of the closing square evaluation of the final gains and of the manual gains;
+        None skips it.
+
+    Returns
+    -------
+    PlanResult
+    """
+    if isinstance(plan, str):
+        plan = get_plan(plan)
+    if not isinstance(plan, Plan):
+        raise TypeError(f"The 'plan' parameter of run_plan must be a Plan or a plan name. Got {plan!r} instead.")
+    check_optimizer_name(optimizer)
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise ValueError(f"The 'workers' parameter of run_plan must be an int >= 1. Got {workers!r} instead.")
+    if closing_cap_s is not None and not (math.isfinite(closing_cap_s) and closing_cap_s > 0):
+        raise ValueError(f"The 'closing_cap_s' parameter of run_plan must be a float > 0 or None. Got {closing_cap_s!r} instead.")
+    t0 = time.perf_counter()
+    done: dict[str, StageResult] = {}
+    options = dict(options or {})
+    pool = None
+    try:
+        for wave in plan.waves():
+            if workers > 1 and len(wave) > 1:
+                if pool is None:
+                    import multiprocessing as mp
+
+                    with single_thread_env():
+                        pool = ProcessPoolExecutor(
+                            max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_worker_init
+                        )
+                futures = [
+                    pool.submit(
+                        run_stage,
+                        st,
+                        optimizer,
+                        seed=seed,
+                        inherited=_inherited(st, done),
+                        options=options,
+                        progress=progress,
+                        position=i,
+                    )
+                    for i, st in enumerate(wave)
+                ]
+                for st, fut in zip(wave, futures):
+                    done[st.name] = fut.result()
+            else:
+                for st in wave:
+                    done[st.name] = run_stage(
+                        st, optimizer, seed=seed, inherited=_inherited(st, done), options=options, progress=progress
+                    )
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
+    final = assemble_gains(plan, done)
+    closing: tuple[ClosingEvaluation, ...] = ()
+    if closing_cap_s is not None:
+        closing = (
+            closing_evaluation(final, "tuned", cap_s=closing_cap_s),
+            closing_evaluation(np.asarray(MANUAL_GAINS), "manual", cap_s=closing_cap_s),
+        )
+    return PlanResult(
+        plan=plan.name,
+        optimizer=optimizer,
+        seed=int(seed),
+        stages=tuple(done[s.name] for s in plan.stages),
+        final_gains=tuple(float(v) for v in final),
+        closing=closing,
+        wall_time_s=time.perf_counter() - t0,
+        options=options,
+    )
