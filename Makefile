@@ -16,13 +16,15 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(VENV)/bin/uuv-envs --out runs/manual
+	$(VENV)/bin/uuv-tune --plan paper-staged --optimizer gp-bo --seed 0 --out runs/
 
 test: $(STAMP)
 	$(PY) -m pytest -q
 
 bench: $(STAMP)
 	$(PY) -m benchmarks.kernel_speed
+	$(PY) -m benchmarks.gp_overhead
+	$(PY) -m benchmarks.plan_time
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -43,6 +43,23 @@ def recorded_costs(run: dict) -> np.ndarray:
     return np.array([e["cost"] for e in run["evaluations"]], dtype=float)
 
 
+@pytest.fixture
+def cached_kernels() -> None:
+    """Compile (or load) both episode kernels into numba's on-disk cache, or skip the test.
+
+    The call-order dependence of ``simulate_batch`` only shows when a fresh process loads the
+    cached batch kernel, so the tests of it need a usable cache.
+    """
+    from uuv_envs import MANUAL_GAINS, StepTask, simulate, simulate_batch
+    from uuv_envs import _kernel as K
+
+    simulate_batch(np.tile(MANUAL_GAINS, (2, 1)), StepTask(dof="yaw"))
+    simulate(MANUAL_GAINS, StepTask(dof="yaw"))
+    path = K.run_batch.stats.cache_path
+    if not path or not any(Path(path).glob("*run_batch*.nbi")):
+        pytest.skip("numba's kernel cache is not available")
+
+
 @pytest.fixture(scope="session")
 def simulink_runs() -> list[dict]:
     """The runs of ``tests/data/simulink_runs.json`` (1,674 evaluations of the original model)."""

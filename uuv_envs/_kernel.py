@@ -102,7 +102,7 @@ MODE_STEP = 0
 MODE_SQUARE = 1
 N_STATE_FIXED = 25
 
-_JIT = dict(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp", "nsz"})
+_JIT = dict(cache=True, nogil=True, error_model="numpy")  # no fastmath: results must not depend on inlining
 # The per-stage functions are inlined into the episode loop at numba-IR level: this removes the
 # array reference counting of each call, which otherwise costs as much as the physics.
 _INLINE = dict(_JIT, inline="always")
@@ -154,7 +154,7 @@ def crash_penalty(task: Task, cfg: PlantConfig) -> tuple[float, float]:
     from uuv_envs.tasks import StepTask
 
     if isinstance(task, StepTask):
-        bound = max(cfg.runaway_position_m, 180.0) + abs(task.amplitude)
+        bound = max(cfg.runaway_position_m, 180.0) + abs(task.step_size)
         cost = 2.0 * bound * task.duration_s
         return cost, math.log(cost)
     wp = np.abs(task.waypoint_array).max(axis=0)
@@ -181,7 +181,7 @@ def pack_task(task: Task, cfg: PlantConfig, dt: float) -> tuple[np.ndarray, np.n
     if isinstance(task, StepTask):
         t[T_MODE] = MODE_STEP
         t[T_DOF] = task.dof_index
-        t[T_AMP] = task.amplitude
+        t[T_AMP] = task.step_size
         t[T_KSTEP] = int(round(task.t_step_s / dt))
         t[T_W + task.dof_index] = 1.0
         wps = np.zeros((1, 6))

@@ -83,8 +83,10 @@ def check_vector(
 
 def did_you_mean(value: str, choices: Iterable[str]) -> str:
     """A " Did you mean 'x'?" suffix for the closest of ``choices``, or an empty string."""
-    close = difflib.get_close_matches(str(value), list(choices), n=1)
-    return f" Did you mean {close[0]!r}?" if close else ""
+    choices = list(choices)
+    lower = {c.lower(): c for c in choices}
+    close = difflib.get_close_matches(str(value).lower(), list(lower), n=1)
+    return f" Did you mean {lower[close[0]]!r}?" if close else ""
 
 
 def check_choice(value: object, name: str, owner: str, choices: Sequence[str]) -> str:

@@ -28,7 +28,8 @@ def evaluate_all(gains: np.ndarray, *, square_cap_s: float = 300.0, out: Path | 
     """Run ``gains`` once on every environment; return one row per environment.
 
     Each row holds ``env``, ``cost``, ``log_cost``, ``completed``, ``completion_time_s``,
-    ``crashed`` and ``wall_ms``; with ``out`` a PNG of each episode is saved there.
+    ``crashed`` and ``wall_ms``; with ``out`` a PNG of each episode is saved there. In the JSON
+    file non-finite numbers (an unfinished square's completion time) are the strings "inf".
     """
     from uuv_envs.plotting import save_trail
 
@@ -98,7 +99,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--out {str(args.out)!r} is not a writable folder: {exc.strerror}.")
     rows = evaluate_all(gains, square_cap_s=args.square_cap, out=args.out)
     print(_table(rows))
-    (args.out / "evaluation.json").write_text(json.dumps({"gains": gains.tolist(), "rows": rows}, indent=2))
+    finite = [{k: (v if not isinstance(v, float) or math.isfinite(v) else str(v)) for k, v in r.items()} for r in rows]
+    (args.out / "evaluation.json").write_text(json.dumps({"gains": gains.tolist(), "rows": finite}, indent=2))
     print(f"\nfigures and evaluation.json written to {args.out}/")
     return 0
 

@@ -73,7 +73,7 @@ class StepMetrics:
     peak: float
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Trail:
     """Time series of one episode, sampled at every control instant (400 Hz).
 
@@ -94,6 +94,15 @@ class Trail:
     measurement: np.ndarray
     thrust_n: np.ndarray
     switch_times_s: np.ndarray
+
+    def __eq__(self, other: object) -> bool:
+        """Equal when every time series is equal element by element (NaN never occurs)."""
+        if not isinstance(other, Trail):
+            return NotImplemented
+        names = ("t_s", "reference", "measurement", "thrust_n", "switch_times_s")
+        return all(np.array_equal(getattr(self, n), getattr(other, n)) for n in names)
+
+    __hash__ = None  # mutable arrays inside
 
 
 @dataclass(frozen=True)
@@ -213,6 +222,16 @@ def check_dt(dt: float, task: Task, plant: PlantConfig) -> float:
     return dt
 
 
+def _check_plant_task(plant: object, task: object, owner: str) -> PlantConfig:
+    if not isinstance(task, (StepTask, SquareTask)):
+        raise TypeError(f"The 'task' parameter of {owner} must be a StepTask or a SquareTask. Got {task!r} instead.")
+    if plant is None:
+        return PlantConfig()
+    if not isinstance(plant, PlantConfig):
+        raise TypeError(f"The 'plant' parameter of {owner} must be a PlantConfig or None. Got {plant!r} instead.")
+    return plant
+
+
 def _as_gains(gains: object) -> np.ndarray:
     from uuv_envs._validation import as_gain_array
 
@@ -277,10 +296,8 @@ def simulate(
     -------
     Episode
     """
-    plant = PlantConfig() if plant is None else plant
+    plant = _check_plant_task(plant, task, "simulate")
     g = _as_gains(gains)
-    if not isinstance(task, (StepTask, SquareTask)):
-        raise TypeError(f"The 'task' parameter of simulate must be a StepTask or a SquareTask. Got {task!r} instead.")
     dt = check_dt(dt, task, plant)
     packed_task, wps = K.pack_task(task, plant, dt)
     n_thr = plant.thrusters.n_thrusters
@@ -319,7 +336,7 @@ def simulate_batch(
     The episodes are identical, bit for bit, to :func:`simulate` on each row. The number of
     threads is numba's (``NUMBA_NUM_THREADS`` or :func:`numba.set_num_threads`).
     """
-    plant = PlantConfig() if plant is None else plant
+    plant = _check_plant_task(plant, task, "simulate_batch")
     arr = np.array(gains, dtype=np.float64, ndmin=2)
     if arr.ndim != 2 or arr.shape[1] != N_GAINS:
         raise ValueError(

@@ -51,11 +51,15 @@ class StepTask:
     def __post_init__(self) -> None:
         owner = type(self).__name__
         check_choice(self.dof, "dof", owner, DOFS)
-        if self.amplitude is None:
-            object.__setattr__(self, "amplitude", STEP_AMPLITUDES[self.dof])
-        check_real(self.amplitude, "amplitude", owner)
+        if self.amplitude is not None:
+            check_real(self.amplitude, "amplitude", owner)
         check_real(self.duration_s, "duration_s", owner, low=0.0, low_open=True)
         check_real(self.t_step_s, "t_step_s", owner, low=0.0, high=self.duration_s)
+
+    @property
+    def step_size(self) -> float:
+        """The step in m or deg: ``amplitude``, or the paper's 3 m / 5 deg when it is None."""
+        return STEP_AMPLITUDES[self.dof] if self.amplitude is None else float(self.amplitude)
 
     @property
     def dof_index(self) -> int:

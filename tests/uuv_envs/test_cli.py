@@ -55,13 +55,6 @@ def test_default_run_writes_table_json_and_figures(tmp_path, capsys):
         assert p.read_bytes()[:4] == b"\x89PNG"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=ValueError,
-    reason="BUG: evaluation.json is written with json.dumps' default allow_nan=True, so an episode that does not "
-    "complete (completion_time_s = inf, e.g. the manual gains with --square-cap 100) or whose eTxIAE overflows is "
-    "written as the bare token 'Infinity', which is not JSON (RFC 8259) and is rejected by strict parsers.",
-)
 def test_evaluation_json_is_standard_json_when_the_square_is_not_completed(tmp_path, no_figures):
     assert main(["--out", str(tmp_path), "--square-cap", "10"]) == 0
     text = (tmp_path / "evaluation.json").read_text()

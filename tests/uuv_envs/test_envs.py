@@ -50,13 +50,6 @@ def test_stable_baselines3_env_checker(env_id):
     sb3_checker.check_env(gym.make(env_id), warn=True)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=ValueError,
-    reason="BUG: with record_trail=True (or render_mode='rgb_array') info['trail'] is a Trail dataclass whose "
-    "generated __eq__ compares tuples of numpy arrays, so 'trail_a == trail_b' raises 'The truth value of an "
-    "array with more than one element is ambiguous' and gymnasium's check_env (step determinism check) crashes.",
-)
 @pytest.mark.parametrize("kwargs", [dict(record_trail=True), dict(render_mode="rgb_array")], ids=["trail", "render"])
 def test_gymnasium_env_checker_with_trail(kwargs):
     env = gym.make("UUVStep-yaw", **kwargs)

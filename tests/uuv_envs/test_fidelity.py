@@ -98,7 +98,8 @@ def test_chaotic_roll_episode_brackets_the_recorded_cost(step_runs):
     values = np.array([e.cost for e in costs.values()])
     print(
         "\n[fidelity] chaotic roll episode (run 2, eval 167): recorded "
-        f"{rec:.4f}; ours " + ", ".join(f"dt={dt:g}: {c:.4f}" for dt, c in zip(dts, values))
+        f"{rec:.4f}; ours "
+        + ", ".join(f"dt={dt:g}: {c:.4f}" for dt, c in zip(dts, values))
         + f"; rel. error at dt=1e-4: {abs(values[-1] - rec) / rec:.3e}"
     )
     # it is genuinely unconverged: the spread across dt is several per cent

@@ -268,7 +268,7 @@ def test_neutral_vehicle_at_rest_stays_at_rest(sound):
         assert np.abs(ep.trail.measurement).max() < 1e-9
         assert np.abs(ep.trail.thrust_n).max() < 1e-9
         assert ep.thrust_effort_ns < 1e-9
-        assert ep.cost == pytest.approx(19.0 * StepTask(dof=dof).amplitude, rel=1e-12)  # the unanswered step
+        assert ep.cost == pytest.approx(19.0 * StepTask(dof=dof).step_size, rel=1e-12)  # the unanswered step
 
 
 def test_neutral_vehicle_with_zero_reference_stays_at_rest_under_control():

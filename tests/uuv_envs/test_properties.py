@@ -72,9 +72,9 @@ def _check_step_info(reward: float, info: dict, task: StepTask) -> None:
         assert info["settling_time"] >= 0.0
         assert math.isfinite(info["peak"]) and math.isfinite(info["steady_state_error"])
         if info["overshoot"] > 0:
-            assert info["peak"] == pytest.approx(task.amplitude * (1 + info["overshoot"] / 100), rel=1e-9)
+            assert info["peak"] == pytest.approx(task.step_size * (1 + info["overshoot"] / 100), rel=1e-9)
         if math.isfinite(info["settling_time"]):
-            assert abs(info["steady_state_error"]) <= 0.02 * abs(task.amplitude) + 1e-12
+            assert abs(info["steady_state_error"]) <= 0.02 * abs(task.step_size) + 1e-12
     assert info["thrust_effort"] >= 0.0 and info["path_iae"] >= 0.0
 
 

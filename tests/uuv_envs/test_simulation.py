@@ -109,27 +109,11 @@ print(json.dumps(out))
 
 
 def _run_in_fresh_process(order: str) -> dict:
-    res = subprocess.run(
-        [sys.executable, "-c", _ORDER_SCRIPT, order], capture_output=True, text=True, check=True, timeout=300
-    )
+    res = subprocess.run([sys.executable, "-c", _ORDER_SCRIPT, order], capture_output=True, text=True, check=True, timeout=300)
     return json.loads(res.stdout.strip().splitlines()[-1])
 
 
-@pytest.mark.xfail(
-    HOST_FMA,
-    strict=True,
-    reason=(
-        "BUG: simulate_batch is not bit-identical to simulate, and its results depend on the call history of the "
-        "process. When the cached run_batch kernel is loaded before run_episode has been used in the process (i.e. "
-        "simulate_batch is called before simulate), its rows differ from simulate in the last bits (10 of 30 random "
-        "in-box 18-gain yaw steps, 5 of 20 square episodes; up to ~1e-6 in log_cost on chaotic recorded square "
-        "episodes); called after simulate, they agree. The kernels are compiled with fastmath 'contract' "
-        "(FMA fusion); with NUMBA_CPU_NAME=generic (no FMA) or a fresh, uncached compile the mismatch disappears."
-    ),
-)
-def test_simulate_batch_bit_identical_to_simulate_in_any_call_order():
-    simulate_batch(np.tile(MANUAL_GAINS, (2, 1)), StepTask(dof="yaw"))  # make sure the kernels are cached
-    simulate(MANUAL_GAINS, StepTask(dof="yaw"))
+def test_simulate_batch_bit_identical_to_simulate_in_any_call_order(cached_kernels):
     first = _run_in_fresh_process("batch-first")
     second = _run_in_fresh_process("single-first")
     for name in ("yaw", "square"):

@@ -15,7 +15,7 @@ from uuv_envs.tasks import STEP_AMPLITUDES
 @pytest.mark.parametrize("dof", DOFS)
 def test_step_defaults(dof):
     t = StepTask(dof=dof)
-    assert t.amplitude == (3.0 if dof in ("x", "y", "z") else 5.0) == STEP_AMPLITUDES[dof]
+    assert t.amplitude is None and t.step_size == (3.0 if dof in ("x", "y", "z") else 5.0) == STEP_AMPLITUDES[dof]
     assert t.t_step_s == 1.0 and t.duration_s == 20.0
     assert t.dof_index == DOFS.index(dof)
 

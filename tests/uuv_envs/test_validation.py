@@ -93,14 +93,6 @@ def test_simulate_rejects_a_non_task():
         simulate(MANUAL_GAINS, "step")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AttributeError,
-    reason="BUG: simulate and simulate_batch do not check the type of 'plant' (and simulate_batch not that of "
-    "'task'): a wrong object fails with AttributeError ('str' object has no attribute 'control_period_s' / "
-    "'duration_s') from check_dt instead of a TypeError naming the parameter, unlike simulate's own task check "
-    "and the environments' plant check.",
-)
 def test_simulate_rejects_a_non_plant_and_batch_a_non_task():
     with pytest.raises(TypeError, match="'plant'"):
         simulate(MANUAL_GAINS, YAW, plant="sound")

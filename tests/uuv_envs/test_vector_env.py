@@ -45,7 +45,7 @@ def test_shapes_and_info(env_id):
     obs, rewards, terminated, truncated, info = v.step(actions)
     assert obs.shape == (n, 18) and rewards.shape == (n,) and rewards.dtype == np.float64
     assert terminated.dtype == bool and terminated.all() and truncated.dtype == bool and not truncated.any()
-    keys = set(COMMON) | {"wall_time"} | (set(STEP_METRICS) if env_id != "UUVSquare" else set())
+    keys = set(COMMON) | {"wall_time", "switch_times"} | (set(STEP_METRICS) if env_id != "UUVSquare" else set())
     assert {k for k in info if not k.startswith("_")} == keys
     for k in keys:
         assert info[k].shape[0] == n, k
@@ -98,17 +98,9 @@ print(json.dumps({"vector": vec, "single": [env.step(a)[1] for a in actions]}))
 """
 
 
-@pytest.mark.xfail(
-    HOST_FMA,
-    strict=True,
-    reason="BUG (same root cause as test_simulation::test_simulate_batch_bit_identical_to_simulate_in_any_call_"
-    "order): in a process whose first episode is a vector step, the cached batched kernel's results differ in the "
-    "last bits from the single environment's, contrary to 'Results agree bit for bit with the single environment'.",
-)
-def test_square_vector_env_bit_identical_to_single_env_in_a_fresh_process():
+def test_square_vector_env_bit_identical_to_single_env_in_a_fresh_process(cached_kernels):
     rng = np.random.default_rng(0)
     actions = rng.uniform(SEARCH_BOX[:, 0], SEARCH_BOX[:, 1], size=(20, 18))
-    make_vec("UUVSquare", 2, max_duration_s=1.0).step(np.tile(MANUAL_GAINS, (2, 1)))  # kernels compiled and cached
     res = subprocess.run(
         [sys.executable, "-c", _VEC_SCRIPT, json.dumps(actions.tolist())],
         capture_output=True, text=True, check=True, timeout=300,

@@ -72,6 +72,7 @@ class GainTuningVectorEnv(VectorEnv):
             "thrust_effort": b.thrust_effort_ns,
             "path_iae": b.path_iae,
             "waypoints_reached": b.waypoints_reached,
+            "switch_times": b.switch_times_s,
             "wall_time": np.full(n, b.wall_time_s / n),
             "gains": gains,
         }

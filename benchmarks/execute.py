@@ -1,0 +1,121 @@
+"""Run a grid of specs through a local process pool or a Dask cluster, resumably."""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from typing import Any
+
+from benchmarks.grid import RunSpec, run_one
+from benchmarks.store import RecordStore
+
+__all__ = ["pending", "run_grid", "connect_scheduler"]
+
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
+
+
+def _single_thread() -> None:
+    """Worker initialiser: one thread for numba, BLAS and torch."""
+    for k in _THREAD_VARS:
+        os.environ[k] = "1"
+    import numba
+
+    numba.set_num_threads(1)
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+    except ImportError:
+        pass
+
+
+def _run_in_worker(spec: RunSpec) -> dict[str, Any]:
+    _single_thread()
+    return run_one(spec)
+
+
+def pending(specs: Sequence[RunSpec], store: RecordStore, *, retry_failed: bool = True) -> list[RunSpec]:
+    """The specs without a finished record (failed ones too, if ``retry_failed``)."""
+    out = []
+    for s in specs:
+        st = store.status(s.key)
+        if st == "ok" or (st == "failed" and not retry_failed):
+            continue
+        out.append(s)
+    return out
+
+
+def connect_scheduler(address: str, timeout_s: float = 10.0):
+    """A ``dask.distributed.Client`` for ``address``; raises ValueError if unreachable."""
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise ValueError(
+            f"--scheduler {address!r} needs the 'dask' extra: pip install 'uuv-tune[dask]'."
+        ) from None
+    try:
+        return Client(address, timeout=f"{timeout_s}s")
+    except (OSError, TimeoutError) as exc:
+        raise ValueError(f"--scheduler {address!r} is not reachable: {exc}") from None
+
+
+def run_grid(
+    specs: Sequence[RunSpec],
+    store: RecordStore,
+    *,
+    workers: int = 1,
+    client: Any = None,
+    on_record: Callable[[dict[str, Any]], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Run every spec, writing each record as soon as it finishes; returns the new records.
+
+    With ``client`` (a Dask client) the runs go to the cluster; otherwise to a local pool of
+    ``workers`` spawned processes (``workers=1`` runs in this process). Records are written by
+    this (the coordinating) process only, atomically, so a kill at any moment loses at most the
+    runs in flight and never leaves a partial record.
+    """
+    done: list[dict[str, Any]] = []
+
+    def finish(rec: dict[str, Any]) -> None:
+        store.write(rec)
+        done.append(rec)
+        if on_record is not None:
+            on_record(rec)
+
+    if not specs:
+        return done
+    if client is not None:
+        from dask.distributed import as_completed
+
+        futures = [client.submit(_run_in_worker, s, key=f"uuv-bench-{s.key}", pure=False) for s in specs]
+        for fut in as_completed(futures):
+            finish(fut.result())
+        return done
+    if workers <= 1:
+        for s in specs:
+            finish(run_one(s))
+        return done
+    ctx = mp.get_context("spawn")
+    saved = {k: os.environ.get(k) for k in _THREAD_VARS}
+    os.environ.update({k: "1" for k in _THREAD_VARS})
+    try:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_single_thread) as pool:
+            queue = list(specs)
+            running = {}
+            while queue or running:
+                while queue and len(running) < workers:
+                    s = queue.pop(0)
+                    running[pool.submit(run_one, s)] = s
+                finished, _ = wait(running, return_when=FIRST_COMPLETED)
+                for fut in finished:
+                    running.pop(fut)
+                    finish(fut.result())
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    return done

@@ -1,0 +1,112 @@
+"""The benchmark grid: one run per (optimiser, plan, seed), each a pure function of its spec."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import platform
+import time
+import traceback
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+__all__ = ["RunSpec", "make_grid", "run_one", "QUICK_SCALE"]
+
+#: Budget multiplier of the ``--quick`` profile (paper budgets x 0.05: 10/5 and 50 evaluations).
+QUICK_SCALE = 0.05
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Configuration of one benchmark run.
+
+    Attributes
+    ----------
+    optimizer : str
+        A registered backend name, or ``"module:attribute"`` of a user factory.
+    plan : str
+        A built-in plan name or a TOML path.
+    seed : int
+    budget_scale : float
+        Multiplier of every stage budget (1 = the paper's protocol).
+    options : dict
+        Backend options.
+    closing_cap_s : float
+        Cap of the closing square evaluation, s.
+    """
+
+    optimizer: str
+    plan: str
+    seed: int
+    budget_scale: float = 1.0
+    options: dict[str, Any] = field(default_factory=dict)
+    closing_cap_s: float = 300.0
+
+    @property
+    def key(self) -> str:
+        """A file-safe key derived from the whole configuration."""
+        blob = json.dumps(asdict(self), sort_keys=True, separators=(",", ":"))
+        digest = hashlib.sha1(blob.encode()).hexdigest()[:10]
+        safe = lambda s: "".join(c if c.isalnum() or c in "-_." else "-" for c in s)  # noqa: E731
+        return f"{safe(self.plan)}__{safe(self.optimizer)}__seed{self.seed}__{digest}"
+
+
+def make_grid(
+    optimizers: list[str],
+    plans: list[str],
+    seeds: int,
+    *,
+    budget_scale: float = 1.0,
+    options: dict[str, dict[str, Any]] | None = None,
+    closing_cap_s: float = 300.0,
+) -> list[RunSpec]:
+    """All runs of the grid, plans outermost (so the cheap staged runs finish first)."""
+    options = options or {}
+    return [
+        RunSpec(
+            optimizer=o,
+            plan=p,
+            seed=s,
+            budget_scale=budget_scale,
+            options=dict(options.get(o, {})),
+            closing_cap_s=closing_cap_s,
+        )
+        for p in plans
+        for s in range(seeds)
+        for o in optimizers
+    ]
+
+
+def _resolve_optimizer(name: str) -> str:
+    """Register a ``module:attribute`` factory under its own path and return the name to use."""
+    from tuners.optimizer import optimizer_names, register_optimizer
+
+    if ":" in name and name not in optimizer_names():
+        register_optimizer(name, name)
+    return name
+
+
+def run_one(spec: RunSpec) -> dict[str, Any]:
+    """Execute one run and return its record (``status`` ``'ok'`` or ``'failed'``); never raises."""
+    from tuners import run_plan
+    from tuners.plans import get_plan
+
+    t0 = time.time()
+    record: dict[str, Any] = {
+        "key": spec.key,
+        "spec": asdict(spec),
+        "host": platform.node(),
+        "started": t0,
+    }
+    try:
+        plan = get_plan(spec.plan)
+        if spec.budget_scale != 1.0:
+            plan = plan.with_budget_scale(spec.budget_scale, minimum=4)
+        result = run_plan(
+            plan, _resolve_optimizer(spec.optimizer), seed=spec.seed, options=spec.options, closing_cap_s=spec.closing_cap_s
+        )
+        record.update(status="ok", result=result.to_dict())
+    except Exception as exc:  # recorded, the grid goes on
+        record.update(status="failed", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
+    record["finished"] = time.time()
+    return record
