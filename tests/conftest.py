@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
@@ -12,22 +11,6 @@ import pytest
 DATA = Path(__file__).parent / "data"
 
 
-def _host_contracts_fma() -> bool:
-    """Whether numba compiles for a CPU with fused multiply-add (the FMA-contraction xfails)."""
-    cpu = os.environ.get("NUMBA_CPU_NAME", "host")
-    if cpu not in ("", "host"):
-        return False
-    try:
-        import llvmlite.binding as llvm
-
-        return bool(llvm.get_host_cpu_features().get("fma", False))
-    except Exception:  # pragma: no cover - the marker is then conservative
-        return False
-
-
-#: True where ``simulate`` and ``simulate_batch`` are compiled with FMA contraction (see
-#: ``test_simulation.py::test_simulate_batch_bit_identical_for_all_loops``).
-HOST_FMA = _host_contracts_fma()
 
 
 def full_gains(run: dict) -> np.ndarray:

@@ -12,7 +12,7 @@ import numba
 import numpy as np
 import pytest
 
-from tests.conftest import HOST_FMA, full_gains
+from tests.conftest import full_gains
 from uuv_envs import (
     MANUAL_GAINS,
     SEARCH_BOX,

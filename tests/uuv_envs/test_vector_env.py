@@ -10,7 +10,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from tests.conftest import HOST_FMA, full_gains
+from tests.conftest import full_gains
 from uuv_envs import ENV_IDS, MANUAL_GAINS, SEARCH_BOX
 from uuv_envs.envs import GainTuningVectorEnv
 
