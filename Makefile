@@ -12,7 +12,12 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet --upgrade pip
 	# the CPU build of torch on this machine's disk; a plain `torch` would fetch CUDA (GBs)
 	$(PY) -m pip install --quiet torch==2.13.0 || echo "torch==2.13.0 unavailable: the RL parts will be skipped"
-	$(PY) -m pip install --quiet -e '.[dev,rl]' || $(PY) -m pip install --quiet -e '.[dev]'
+	# the rl extra only on top of that torch (never let stable-baselines3 pull a CUDA build)
+	if $(PY) -c "import torch" 2>/dev/null; then \
+		$(PY) -m pip install --quiet -e '.[dev,rl,dask]'; \
+	else \
+		$(PY) -m pip install --quiet -e '.[dev,dask]'; \
+	fi
 	touch $(STAMP)
 
 run: $(STAMP)

@@ -6,6 +6,7 @@ import multiprocessing as mp
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from benchmarks.grid import RunSpec, run_one
@@ -36,6 +37,18 @@ def _run_in_worker(spec: RunSpec) -> dict[str, Any]:
     return run_one(spec)
 
 
+def _crashed_record(spec: RunSpec, exc: BaseException) -> dict[str, Any]:
+    from dataclasses import asdict
+
+    return {
+        "key": spec.key,
+        "spec": asdict(spec),
+        "status": "failed",
+        "error": f"worker process died: {type(exc).__name__}: {exc}",
+        "traceback": "",
+    }
+
+
 def pending(specs: Sequence[RunSpec], store: RecordStore, *, retry_failed: bool = True) -> list[RunSpec]:
     """The specs without a finished record (failed ones too, if ``retry_failed``)."""
     out = []
@@ -55,9 +68,13 @@ def connect_scheduler(address: str, timeout_s: float = 10.0):
         raise ValueError(
             f"--scheduler {address!r} needs the 'dask' extra: pip install 'uuv-tune[dask]'."
         ) from None
+    import re
+
+    if not isinstance(address, str) or not re.fullmatch(r"(tcp|tls|inproc|ucx)://[^\s:/]+(:\d{1,5})?", address):
+        raise ValueError(f"--scheduler must be an address like tcp://HOST:PORT. Got {address!r} instead.")
     try:
         return Client(address, timeout=f"{timeout_s}s")
-    except (OSError, TimeoutError) as exc:
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
         raise ValueError(f"--scheduler {address!r} is not reachable: {exc}") from None
 
 
@@ -100,18 +117,26 @@ def run_grid(
     ctx = mp.get_context("spawn")
     saved = {k: os.environ.get(k) for k in _THREAD_VARS}
     os.environ.update({k: "1" for k in _THREAD_VARS})
+    queue = list(specs)
     try:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_single_thread) as pool:
-            queue = list(specs)
-            running = {}
-            while queue or running:
-                while queue and len(running) < workers:
-                    s = queue.pop(0)
-                    running[pool.submit(run_one, s)] = s
-                finished, _ = wait(running, return_when=FIRST_COMPLETED)
-                for fut in finished:
-                    running.pop(fut)
-                    finish(fut.result())
+        while queue:
+            # a worker that dies (os._exit, a segfault) breaks the pool: its runs are recorded
+            # as failed and a fresh pool takes the rest of the queue
+            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_single_thread) as pool:
+                running: dict = {}
+                broken = False
+                while (queue and not broken) or running:
+                    while queue and not broken and len(running) < workers:
+                        s = queue.pop(0)
+                        running[pool.submit(run_one, s)] = s
+                    finished, _ = wait(running, return_when=FIRST_COMPLETED)
+                    for fut in finished:
+                        s = running.pop(fut)
+                        try:
+                            finish(fut.result())
+                        except BrokenProcessPool as exc:
+                            broken = True
+                            finish(_crashed_record(s, exc))
     finally:
         for k, v in saved.items():
             if v is None:

@@ -47,7 +47,12 @@ class RunSpec:
         """A file-safe key derived from the whole configuration."""
         blob = json.dumps(asdict(self), sort_keys=True, separators=(",", ":"))
         digest = hashlib.sha1(blob.encode()).hexdigest()[:10]
-        safe = lambda s: "".join(c if c.isalnum() or c in "-_." else "-" for c in s)  # noqa: E731
+
+        def safe(s: str) -> str:  # readable, file-safe and short; the digest keeps keys unique
+            if s.endswith(".toml"):
+                s = s.replace("\\", "/").rsplit("/", 1)[-1][: -len(".toml")]
+            return "".join(c if c.isalnum() or c in "-_." else "-" for c in s)[:40]
+
         return f"{safe(self.plan)}__{safe(self.optimizer)}__seed{self.seed}__{digest}"
 
 

@@ -129,6 +129,15 @@ def _runs(records: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
+def _plans(runs: list[dict[str, Any]]) -> list[str]:
+    """Plans present, the paper's two first."""
+    names = {r["plan"] for r in runs}
+    return [p for p in (STAGED, SIMULTANEOUS) if p in names] + sorted(names - {STAGED, SIMULTANEOUS})
+
+
+_LABEL = {STAGED: "staged", SIMULTANEOUS: "simultaneous"}
+
+
 def _optimizers(runs: list[dict[str, Any]]) -> list[str]:
     order = ["gp-bo", "tpe", "cmaes", "random", "rl"]
     names = sorted({r["optimizer"] for r in runs}, key=lambda o: (order.index(o) if o in order else 99, o))
@@ -167,7 +176,8 @@ def performance_table(runs: list[dict[str, Any]]) -> tuple[list[str], list[list[
             ]
         )
     for opt in _optimizers(runs):
-        for plan, label in ((STAGED, "staged"), (SIMULTANEOUS, "simultaneous")):
+        for plan in _plans(runs):
+            label = _LABEL.get(plan, plan)
             sel = [r["tuned"] for r in runs if r["optimizer"] == opt and r["plan"] == plan and r["tuned"]]
             if not sel:
                 continue
@@ -183,8 +193,8 @@ def performance_table(runs: list[dict[str, Any]]) -> tuple[list[str], list[list[
                     f"{np.median(logs):.2f}",
                     _ms(times, "{:.2f}"),
                     sum(not c["completed"] for c in sel),
-                    f"{PAPER[plan]['etxiae']:.4g}",
-                    PAPER[plan]["completion_s"],
+                    f"{PAPER[plan]['etxiae']:.4g}" if plan in PAPER else "-",
+                    PAPER[plan]["completion_s"] if plan in PAPER else "-",
                 ]
             )
     return header, rows
@@ -206,11 +216,11 @@ def cost_table(runs: list[dict[str, Any]]) -> tuple[list[str], list[list[Any]]]:
     ]
     rows = []
     for opt in _optimizers(runs):
-        for plan in (STAGED, SIMULTANEOUS):
+        for plan in _plans(runs):
             sel = [r for r in runs if r["optimizer"] == opt and r["plan"] == plan]
             if not sel:
                 continue
-            p = PAPER[plan]
+            p = PAPER.get(plan)
             rows.append(
                 [
                     opt,
@@ -221,8 +231,8 @@ def cost_table(runs: list[dict[str, Any]]) -> tuple[list[str], list[list[Any]]]:
                     _ms([r["sim"] for r in sel], "{:.1f}"),
                     _ms([r["opt"] for r in sel], "{:.1f}"),
                     _ms([r["simulink_h"] for r in sel], "{:.2f}"),
-                    f"{p['samples'][0]} ({p['samples'][1]})",
-                    f"{p['hours'][0]} ({p['hours'][1]})",
+                    f"{p['samples'][0]} ({p['samples'][1]})" if p else "-",
+                    f"{p['hours'][0]} ({p['hours'][1]})" if p else "-",
                 ]
             )
     return header, rows
@@ -479,17 +489,18 @@ def build_report(root: str | Path) -> Path:
             for r in runs
         ],
     )
-    for plan in (STAGED, SIMULTANEOUS):
+    for plan in _plans(runs):
+        tag = "".join(c if c.isalnum() or c in "-_." else "-" for c in Path(plan).name.removesuffix(".toml"))
         for x in ("evaluations", "wall time"):
             fig = curves_figure(runs, plan, x=x)
             if fig is not None:
-                name = f"curves_{plan}_{'evals' if x == 'evaluations' else 'time'}.png"
+                name = f"curves_{tag}_{'evals' if x == 'evaluations' else 'time'}.png"
                 fig.savefig(root / name, dpi=100)
                 figs.append(name)
         fig = ecdf_figure(runs, plan)
         if fig is not None:
-            fig.savefig(root / f"ecdf_{plan}.png", dpi=100)
-            figs.append(f"ecdf_{plan}.png")
+            fig.savefig(root / f"ecdf_{tag}.png", dpi=100)
+            figs.append(f"ecdf_{tag}.png")
     if len(opts) > 1:
         winrate_figure(opts, rate).savefig(root / "winrate.png", dpi=100)
         figs.append("winrate.png")

@@ -49,6 +49,9 @@ class RecordStore:
         target = self.path(record["key"])
         fd, tmp = tempfile.mkstemp(dir=self.folder, prefix=f".{record['key']}-", suffix=".tmp")
         try:
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes files 0600; records are ordinary files
             with os.fdopen(fd, "w") as f:
                 json.dump(record, f, separators=(",", ":"))
                 f.flush()

@@ -197,7 +197,7 @@ def run_stage(
             best = min(best, float(batch.cost[i]))
         if bar is not None:
             bar.update(cut)
-            bar.set_postfix(best=f"{best:.4g}")
+            bar.set_postfix(best=f"{best:.4g}", refresh=False)
         return hit
 
     with threadpool_limits(limits=1):

@@ -1,0 +1,270 @@
+"""Units of the benchmark grid, the record store and the executor."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import re
+import subprocess
+import sys
+import threading
+from dataclasses import asdict
+
+import pytest
+
+from benchmarks import store as store_module
+from benchmarks.execute import pending, run_grid
+from benchmarks.grid import QUICK_SCALE, RunSpec, make_grid, run_one
+from benchmarks.store import RecordStore
+from tests.benchmarks.failing_optimizer import MESSAGE
+from tests.benchmarks.helpers import REPO, outcome, record_files, stray_files
+
+FAILING = "tests.benchmarks.failing_optimizer:Factory"
+
+
+# ------------------------------------------------------------------------- RunSpec.key
+def test_key_is_stable_across_instances_option_order_and_processes():
+    a = RunSpec("gp-bo", "paper-staged", 3, budget_scale=0.05, options={"a": 1, "b": [1, 2]})
+    b = RunSpec("gp-bo", "paper-staged", 3, budget_scale=0.05, options={"b": [1, 2], "a": 1})
+    assert a.key == b.key == a.key
+    code = ("from benchmarks.grid import RunSpec;"
+            "print(RunSpec('gp-bo', 'paper-staged', 3, budget_scale=0.05, options={'b': [1, 2], 'a': 1}).key)")
+    for hashseed in ("1", "12345"):
+        res = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=60,
+                             env={**os.environ, "PYTHONHASHSEED": hashseed}, check=True)
+        assert res.stdout.strip() == a.key
+
+
+def test_key_of_existing_results_does_not_change():
+    """Pinned: a results folder written earlier must still be recognised (resumability across versions)."""
+    assert RunSpec("random", "paper-staged", 0, budget_scale=QUICK_SCALE).key == "paper-staged__random__seed0__2f20f63dcd"
+
+
+def test_key_differs_when_any_field_differs():
+    base = RunSpec("random", "paper-staged", 0, budget_scale=1.0, options={"x": 1}, closing_cap_s=300.0)
+    variants = {
+        "optimizer": "cmaes",
+        "plan": "paper-simultaneous",
+        "seed": 1,
+        "budget_scale": 0.5,
+        "options": {"x": 2},
+        "closing_cap_s": 100.0,
+    }
+    assert set(variants) == {f.name for f in dataclasses.fields(RunSpec)}, "a field of RunSpec is not covered"
+    keys = {base.key}
+    for name, value in variants.items():
+        k = dataclasses.replace(base, **{name: value}).key
+        assert k != base.key, name
+        keys.add(k)
+    assert len(keys) == len(variants) + 1
+    # more subtle differences
+    assert dataclasses.replace(base, options={}).key != base.key
+    assert dataclasses.replace(base, options={"x": 1, "y": None}).key != base.key
+    assert RunSpec("a-b", "p", 0).key != RunSpec("a/b", "p", 0).key  # same file-safe prefix, other config
+    assert RunSpec("random", "p", 1).key != RunSpec("random", "p", 11).key
+
+
+NASTY = [
+    RunSpec("tests.benchmarks.failing_optimizer:Factory", "paper-staged", 0),
+    RunSpec("random", "/tmp/my plans/a b.toml", 2),
+    RunSpec("random", "../../etc/passwd.toml", 0),
+    RunSpec("random", "C:\\plans\\x.toml", 0),
+    RunSpec("mod:attr", "a\tb\nc|d*e?f<g>h\"i'j.toml", 7),
+]
+
+
+@pytest.mark.parametrize("spec", NASTY, ids=range(len(NASTY)))
+def test_key_is_file_safe(spec, tmp_path):
+    key = spec.key
+    assert re.fullmatch(r"[A-Za-z0-9._-]+", key), key
+    assert key not in (".", "..")
+    store = RecordStore(tmp_path)
+    path = store.write({"key": key, "status": "ok"})
+    assert path.parent == store.folder and path.name == f"{key}.json"
+    assert store.status(key) == "ok"
+    assert [p.name for p in store.folder.iterdir()] == [f"{key}.json"]
+
+
+def test_key_fits_a_file_name_for_long_plan_paths(tmp_path):
+    spec = RunSpec("random", "/data/" + "nested-folder/" * 20 + "my_plan.toml", 0)
+    assert len(spec.key.encode()) <= 255 - len(".json")
+    RecordStore(tmp_path).write({"key": spec.key, "status": "ok"})
+    assert RecordStore(tmp_path).status(spec.key) == "ok"
+
+
+# ------------------------------------------------------------------------- make_grid / pending
+def test_make_grid_order_and_options():
+    opts = {"cmaes": {"sigma0": 0.2}, "unused": {"a": 1}}
+    grid = make_grid(["random", "cmaes"], ["paper-staged", "paper-simultaneous"], 2, budget_scale=0.05, options=opts)
+    assert [(s.plan, s.seed, s.optimizer) for s in grid] == [
+        (p, s, o) for p in ("paper-staged", "paper-simultaneous") for s in range(2) for o in ("random", "cmaes")
+    ]
+    assert all(s.budget_scale == 0.05 for s in grid)
+    assert all(s.options == ({"sigma0": 0.2} if s.optimizer == "cmaes" else {}) for s in grid)
+    assert len({s.key for s in grid}) == len(grid)
+    opts["cmaes"]["sigma0"] = 0.9  # the specs hold copies
+    assert all(s.options.get("sigma0", 0.2) == 0.2 for s in grid)
+
+
+def test_pending_skips_ok_and_optionally_failed(tmp_path):
+    specs = make_grid(["random", "cmaes", "tpe"], ["paper-staged"], 1)
+    store = RecordStore(tmp_path)
+    store.write({"key": specs[0].key, "status": "ok"})
+    store.write({"key": specs[1].key, "status": "failed", "error": "x"})
+    assert pending(specs, store) == [specs[1], specs[2]]
+    assert pending(specs, store, retry_failed=False) == [specs[2]]
+    # a corrupt record counts as missing
+    store.path(specs[0].key).write_text('{"key": "trunc')
+    assert store.status(specs[0].key) is None
+    assert pending(specs, store, retry_failed=False) == [specs[0], specs[2]]
+
+
+# ------------------------------------------------------------------------- RecordStore
+def test_write_then_read_back(tmp_path):
+    store = RecordStore(tmp_path / "root")
+    rec = {"key": "k1", "status": "ok", "value": [1.5, "inf", None]}
+    path = store.write(rec)
+    assert path == tmp_path / "root" / "records" / "k1.json"
+    assert json.loads(path.read_text()) == rec
+    assert store.status("k1") == "ok" and store.status("nope") is None
+    store.write({**rec, "status": "failed"})
+    assert store.status("k1") == "failed"
+    store.write({"key": "k0", "status": "ok"})
+    assert [r["key"] for r in store.records()] == ["k0", "k1"]
+    assert stray_files(store.root) == []
+
+
+def test_records_skips_temp_and_corrupt_files(tmp_path):
+    store = RecordStore(tmp_path)
+    store.write({"key": "a", "status": "ok"})
+    (store.folder / ".b-123.tmp").write_text('{"key": "b", "st')  # a temp file left by a kill
+    (store.folder / "c.json").write_text('{"key": "c", "st')  # a truncated file
+    assert [r["key"] for r in store.records()] == ["a"]
+    assert list(RecordStore(tmp_path / "empty").records()) == []
+
+
+def test_failed_json_dump_leaves_no_file(tmp_path):
+    store = RecordStore(tmp_path)
+    with pytest.raises(TypeError):
+        store.write({"key": "k", "status": "ok", "bad": object()})
+    assert not store.path("k").exists()
+    assert list(store.folder.iterdir()) == []
+
+
+def test_failed_rewrite_keeps_previous_record(tmp_path):
+    store = RecordStore(tmp_path)
+    store.write({"key": "k", "status": "failed", "error": "first"})
+    before = store.path("k").read_bytes()
+    with pytest.raises(TypeError):
+        store.write({"key": "k", "status": "ok", "bad": {1, 2}})
+    assert store.path("k").read_bytes() == before
+    assert [p.name for p in store.folder.iterdir()] == ["k.json"]
+
+
+def test_interrupt_mid_dump_leaves_no_partial_file(tmp_path, monkeypatch):
+    store = RecordStore(tmp_path)
+    real_dump = json.dump
+
+    def dump_half_then_interrupt(obj, f, **kw):
+        f.write(json.dumps(obj, **kw)[:10])
+        f.flush()
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(store_module.json, "dump", dump_half_then_interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        store.write({"key": "k", "status": "ok", "data": list(range(100))})
+    monkeypatch.setattr(store_module.json, "dump", real_dump)
+    assert not store.path("k").exists()
+    assert list(store.folder.iterdir()) == []
+
+
+def test_concurrent_reader_only_sees_complete_records(tmp_path):
+    store = RecordStore(tmp_path)
+    versions = [{"key": "big", "status": "ok", "v": v, "payload": [float(i) for i in range(150_000)]} for v in range(2)]
+    store.write(versions[0])
+    stop = threading.Event()
+    seen: list[int] = []
+    errors: list[str] = []
+
+    def reader():
+        while not stop.is_set():
+            try:
+                text = store.path("big").read_text()
+            except FileNotFoundError:
+                errors.append("record vanished")
+                continue
+            try:
+                rec = json.loads(text)
+            except json.JSONDecodeError:
+                errors.append(f"partial record of {len(text)} chars")
+                continue
+            seen.append(rec["v"])
+
+    t = threading.Thread(target=reader)
+    t.start()
+    try:
+        for i in range(20):
+            store.write(versions[i % 2])
+    finally:
+        stop.set()
+        t.join(30)
+    assert errors == []
+    assert seen and set(seen) <= {0, 1}
+    assert [p.name for p in store.folder.iterdir()] == ["big.json"]
+
+
+def test_ensure_writable(tmp_path):
+    store = RecordStore(tmp_path / "new" / "root")
+    store.ensure_writable()
+    assert store.folder.is_dir() and list(store.folder.iterdir()) == []
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with pytest.raises(OSError):
+        RecordStore(blocker / "root").ensure_writable()
+
+
+# ------------------------------------------------------------------------- run_one
+@pytest.mark.parametrize(
+    ("spec", "error"),
+    [
+        (RunSpec("random", "no-such-plan", 0), "ValueError: The 'plan' parameter"),
+        (RunSpec("no-such-optimizer", "paper-staged", 0), "ValueError: The 'optimizer' parameter"),
+        (RunSpec("random", "paper-staged", 0, budget_scale=-1.0), "ValueError"),
+        (RunSpec("random", "paper-simultaneous", 0, budget_scale=QUICK_SCALE, options={"bogus": 1}), "TypeError"),
+        (RunSpec(FAILING, "paper-staged", 0, budget_scale=QUICK_SCALE), f"DeliberateError: {MESSAGE}"),
+    ],
+    ids=["plan", "optimizer", "budget-scale", "options", "user-factory"],
+)
+def test_run_one_returns_failed_record_instead_of_raising(spec, error):
+    rec = run_one(spec)
+    assert rec["status"] == "failed"
+    assert rec["error"].startswith(error), rec["error"]
+    assert rec["key"] == spec.key and rec["spec"] == asdict(spec)
+    assert "Traceback (most recent call last)" in rec["traceback"]
+    assert rec["traceback"].rstrip().splitlines()[-1].endswith(rec["error"])
+    assert "result" not in rec
+    assert rec["started"] <= rec["finished"]
+    json.dumps(rec)  # storable
+
+
+def test_run_one_in_process_matches_the_pool(quick_pool):
+    spec = RunSpec("random", "paper-staged", 1, budget_scale=QUICK_SCALE)
+    rec = json.loads(json.dumps(run_one(spec)))  # as stored (tuples become lists)
+    assert rec["status"] == "ok"
+    assert outcome(rec) == outcome(quick_pool["records"][spec.key])
+
+
+# ------------------------------------------------------------------------- run_grid
+@pytest.mark.parametrize("workers", [1, 2])
+def test_run_grid_writes_every_record_and_reports_each(tmp_path, workers):
+    specs = [RunSpec(FAILING, "paper-staged", s, budget_scale=QUICK_SCALE) for s in range(3)]
+    store = RecordStore(tmp_path)
+    seen = []
+    new = run_grid(specs, store, workers=workers, on_record=lambda r: seen.append((r["key"], store.status(r["key"]))))
+    assert sorted(r["key"] for r in new) == sorted(s.key for s in specs)
+    # on_record is called once per run, after its record is on disk
+    assert sorted(seen) == sorted((s.key, "failed") for s in specs)
+    assert [p.stem for p in record_files(tmp_path)] == sorted(s.key for s in specs)
+    assert stray_files(tmp_path) == []
+    assert run_grid([], store, workers=workers) == []

@@ -1,0 +1,136 @@
+"""uuv-bench killed mid-grid (SIGKILL, SIGINT) and rerun: finished records are kept untouched."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from benchmarks.execute import pending
+from benchmarks.store import RecordStore
+from tests.benchmarks.helpers import REPO, load_records, outcome, quick_args, quick_grid, record_files, stray_files
+
+pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals and process groups")
+
+
+def _start(cmd: list[str], tmp_path: Path, tag: str) -> subprocess.Popen:
+    return subprocess.Popen(
+        cmd,
+        cwd=REPO,
+        stdout=(tmp_path / f"{tag}.out").open("w"),
+        stderr=(tmp_path / f"{tag}.err").open("w"),
+        start_new_session=True,  # its own process group, so the test can tell its children apart
+    )
+
+
+def _wait_for_records(proc: subprocess.Popen, root: Path, n: int, timeout_s: float = 180.0) -> int:
+    """Poll until ``root/records`` holds at least ``n`` records; returns how many (or raises)."""
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout_s:
+        have = len(record_files(root))
+        if have >= n:
+            return have
+        if proc.poll() is not None:
+            pytest.fail(f"uuv-bench exited (rc {proc.returncode}) with only {have} records before it could be killed")
+        time.sleep(0.02)
+    proc.kill()
+    pytest.fail(f"no {n} records within {timeout_s} s")
+
+
+def _live_group_members(pgid: int) -> list[str]:
+    """Non-zombie processes of process group ``pgid`` (read from /proc)."""
+    out = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_text()
+        except OSError:
+            continue
+        fields = stat.rsplit(")", 1)[1].split()
+        state, group = fields[0], int(fields[2])
+        if group == pgid and state != "Z":
+            out.append(f"{d.name}: {stat[:80]}")
+    return out
+
+
+def _cleanup(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.kill()
+        proc.wait(30)
+    try:  # anything left of the process group this test started
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+def test_sigkill_then_rerun_keeps_finished_records(tmp_path, quick_pool):
+    root = tmp_path / "out"
+    cmd = [sys.executable, "-m", "benchmarks", *quick_args(root, "--seeds", "4", "--workers", "1")]
+    specs = quick_grid(4)
+    assert len(specs) == 16
+    proc = _start(cmd, tmp_path, "first")
+    try:
+        # kill right after a record appeared: the next write is a whole run away
+        _wait_for_records(proc, root, 2)
+        proc.send_signal(signal.SIGKILL)
+        assert proc.wait(30) == -signal.SIGKILL
+    finally:
+        _cleanup(proc)
+    finished = {p.name: (p.stat().st_mtime_ns, p.read_bytes()) for p in record_files(root)}
+    assert 2 <= len(finished) < len(specs), "the grid must be killed part way"
+    for data in finished.values():
+        assert json.loads(data[1])["status"] == "ok"
+    assert not (root / "summary.md").exists()  # the killed run never reached its report
+
+    res = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    n = len(finished)
+    assert f"16 runs in the grid, {n} already finished, {16 - n} to run" in res.stdout
+    assert f"{16 - n} runs in" in res.stdout and "(0 failed)" in res.stdout
+
+    # no finished record was rewritten
+    for name, (mtime, data) in finished.items():
+        p = root / "records" / name
+        assert p.stat().st_mtime_ns == mtime, name
+        assert p.read_bytes() == data, name
+    # every key of the grid exactly once, nothing else
+    assert [p.stem for p in record_files(root)] == sorted(s.key for s in specs)
+    assert stray_files(root) == []
+    records = load_records(root)
+    assert all(r["status"] == "ok" for r in records.values())
+    assert "16 finished runs and 0 failed runs" in (root / "summary.md").read_text()
+    # a killed and resumed grid (in-process runs) gives what the uninterrupted pool gave
+    for key, rec in quick_pool["records"].items():
+        assert outcome(records[key]) == outcome(rec), key
+
+
+def test_sigint_stops_cleanly_and_leaves_only_complete_records(tmp_path):
+    root = tmp_path / "out"
+    cmd = [sys.executable, "-m", "benchmarks",
+           *quick_args(root, "--seeds", "3", "--workers", "2", optimizers=["random"])]
+    specs = quick_grid(3, ["random"])
+    proc = _start(cmd, tmp_path, "sigint")
+    try:
+        _wait_for_records(proc, root, 1)
+        proc.send_signal(signal.SIGINT)
+        rc = proc.wait(60)
+        assert rc != 0
+        assert "KeyboardInterrupt" in (tmp_path / "sigint.err").read_text()
+        time.sleep(0.5)
+        assert _live_group_members(proc.pid) == [], "worker processes survived the interrupted run"
+    finally:
+        _cleanup(proc)
+    done = load_records(root)
+    assert 1 <= len(done) < len(specs)
+    assert set(done) <= {s.key for s in specs}
+    assert all(r["status"] == "ok" for r in done.values())
+    assert stray_files(root) == []
+    # a rerun would run exactly the missing runs
+    assert pending(specs, RecordStore(root)) == [s for s in specs if s.key not in done]

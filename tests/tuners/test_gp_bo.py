@@ -1,0 +1,420 @@
+"""GP numerics (posterior, gradients, expected improvement, hyperparameters) and the GP-BO backend."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+from scipy.spatial.distance import cdist
+
+import tuners
+from tests.tuners.conftest import drive, quadratic, synthetic_context
+from tuners.backends.gp_bo import GPBO
+from tuners.gp.hyper import Hyper, fit_hyper
+from tuners.gp.posterior import Posterior, expected_improvement, expected_improvement_grad, matern52
+
+# --------------------------------------------------------------------------- reference algebra
+
+
+def _matern_ref(a, b, ls, s2):
+    r = cdist(a / ls, b / ls)
+    return s2 * (1 + math.sqrt(5) * r + 5 * r**2 / 3) * np.exp(-math.sqrt(5) * r)
+
+
+def _dense_posterior(x, y, ls, s2, noise, mean, xc):
+    k = _matern_ref(x, x, ls, s2) + noise * np.eye(len(x))
+    ks = _matern_ref(xc, x, ls, s2)
+    mu = mean + ks @ np.linalg.solve(k, y - mean)
+    var = s2 - np.einsum("ij,ji->i", ks, np.linalg.solve(k, ks.T))
+    return mu, var
+
+
+@pytest.fixture
+def data():
+    rng = np.random.default_rng(42)
+    x = rng.random((25, 3))
+    y = np.sin(4 * x[:, 0]) + np.cos(3 * x[:, 1]) * x[:, 2] + 0.01 * rng.standard_normal(25)
+    y = (y - y.mean()) / y.std()
+    return x, y, np.array([0.4, 0.7, 1.3]), 1.7, 0.02
+
+
+def _lml(x, y, h: Hyper) -> float:
+    """Log marginal likelihood of standardised y for fixed hyperparameters (dense algebra)."""
+    k = _matern_ref(x, x, h.length_scale, h.signal_var) + h.noise_var * np.eye(len(x))
+    sign, logdet = np.linalg.slogdet(k)
+    return float(-0.5 * y @ np.linalg.solve(k, y) - 0.5 * logdet - 0.5 * len(x) * math.log(2 * math.pi))
+
+
+# --------------------------------------------------------------------------- posterior
+
+
+def test_matern52_matches_scikit_learn(data):
+    from sklearn.gaussian_process.kernels import ConstantKernel, Matern
+
+    x, _, ls, s2, _ = data
+    xc = np.random.default_rng(0).random((7, 3))
+    ref = (ConstantKernel(s2) * Matern(length_scale=ls, nu=2.5))(xc, x)
+    np.testing.assert_allclose(matern52(xc, x, ls, s2), ref, rtol=1e-10, atol=1e-12)
+
+
+@pytest.mark.parametrize("mean", [0.0, 0.8])
+def test_posterior_agrees_with_dense_algebra(data, mean):
+    x, y, ls, s2, noise = data
+    xc = np.random.default_rng(1).random((600, 3))  # more than one block of 256 candidates
+    xc[:5] = x[:5]  # and some training points
+    post = Posterior(x, y, ls, s2, noise, mean)
+    mu, var = post.predict(xc)
+    mu_ref, var_ref = _dense_posterior(x, y, ls, s2, noise, mean, xc)
+    np.testing.assert_allclose(mu, mu_ref, rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(var, np.maximum(var_ref, 0), rtol=1e-6, atol=1e-10)
+    mu_only, none = post.predict(xc, return_var=False)
+    assert none is None
+    np.testing.assert_array_equal(mu_only, mu)
+    # the one-point queries of the polishing give the same numbers
+    for i in (0, 7, 300):
+        m1, _ = post.mean_grad(xc[i])
+        m2, v2, _, _ = post.mean_var_grad(xc[i])
+        assert m1 == pytest.approx(mu_ref[i], rel=1e-8, abs=1e-10)
+        assert m2 == pytest.approx(mu_ref[i], rel=1e-8, abs=1e-10)
+        assert v2 == pytest.approx(max(var_ref[i], 0), rel=1e-6, abs=1e-10)
+
+
+def test_latent_variance_is_small_at_data_and_bounded_by_the_signal(data):
+    x, y, ls, s2, noise = data
+    post = Posterior(x, y, ls, s2, noise)
+    _, var_x = post.predict(x)
+    _, var_far = post.predict(np.full((1, 3), 50.0))
+    assert np.all(var_x < noise)  # each observation pins the latent value to within the noise
+    assert var_far[0] == pytest.approx(s2, rel=1e-9)  # far away: the prior
+
+
+def test_midpoint_std_grows_when_length_scales_are_divided():
+    """The plus rule's premise (TUNERS.md 1.1.6): shorter length scales, more std between observations."""
+    x = np.array([[0.2, 0.2, 0.2], [0.8, 0.8, 0.8]])
+    y = np.array([-1.0, 1.0])
+    mid = np.full((1, 3), 0.5)
+    post = Posterior(x, y, np.full(3, 0.6), 1.0, 1e-4)
+    stds = [math.sqrt(post.predict(mid)[1][0])]
+    for factor in (2.0, 10.0, 100.0):
+        mod = post.with_length_scale(post.length_scale / factor)
+        stds.append(math.sqrt(mod.predict(mid)[1][0]))
+        assert mod.signal_var == post.signal_var and mod.noise_var == post.noise_var
+        np.testing.assert_array_equal(mod.x, post.x)
+    assert all(b > a for a, b in zip(stds, stds[1:])), stds
+    assert stds[0] < 0.7 and stds[-1] == pytest.approx(1.0, abs=1e-6)
+
+
+def test_mean_and_variance_gradients_match_finite_differences(data):
+    x, y, ls, s2, noise = data
+    post = Posterior(x, y, ls, s2, noise, 0.3)
+    h = 1e-6
+    rng = np.random.default_rng(3)
+    for z in [rng.random(3), rng.random(3), x[4] + 1e-3]:
+        m, g = post.mean_grad(z)
+        m2, v, gm, gv = post.mean_var_grad(z)
+        assert m == pytest.approx(m2)
+        np.testing.assert_allclose(g, gm, rtol=1e-12, atol=1e-14)
+        fd_m = np.array([(post.mean_grad(z + h * e)[0] - post.mean_grad(z - h * e)[0]) / (2 * h) for e in np.eye(3)])
+        fd_v = np.array(
+            [(post.mean_var_grad(z + h * e)[1] - post.mean_var_grad(z - h * e)[1]) / (2 * h) for e in np.eye(3)]
+        )
+        np.testing.assert_allclose(g, fd_m, rtol=1e-5, atol=1e-7)
+        np.testing.assert_allclose(gv, fd_v, rtol=1e-4, atol=1e-7)
+
+
+def test_gradient_is_finite_at_a_training_point(data):
+    x, y, ls, s2, noise = data
+    post = Posterior(x, y, ls, s2, noise)
+    m, v, gm, gv = post.mean_var_grad(x[0].copy())
+    assert np.all(np.isfinite(gm)) and np.all(np.isfinite(gv)) and math.isfinite(m) and math.isfinite(v)
+
+
+# --------------------------------------------------------------------------- expected improvement
+
+
+def test_expected_improvement_is_nonnegative_and_prefers_lower_means():
+    mu = np.linspace(-60.0, 60.0, 200001)
+    for sigma in (1e-8, 1e-3, 1.0, 1e3):
+        ei = expected_improvement(mu * sigma, np.full_like(mu, sigma), 0.0)
+        assert np.all(np.isfinite(ei)) and ei.min() >= 0.0
+        # lower mean, same sigma: at least as much improvement (up to denormal round-off far out)
+        assert np.all(np.diff(ei) <= 1e-300)
+        assert ei[0] > ei[len(ei) // 2] > ei[-10] >= 0.0
+    # closed-form values: EI(mu = best) = sigma phi(0); far below best, EI -> best - mu
+    assert expected_improvement(np.array([2.0]), np.array([0.5]), 2.0)[0] == pytest.approx(0.5 / math.sqrt(2 * math.pi))
+    assert expected_improvement(np.array([-3.0]), np.array([1e-6]), 2.0)[0] == pytest.approx(5.0)
+    # larger sigma at equal mean: more improvement
+    assert np.all(np.diff(expected_improvement(np.zeros(5), np.array([0.1, 0.5, 1, 2, 5]), -1.0)) > 0)
+
+
+def test_expected_improvement_gradient_matches_finite_differences(data):
+    x, y, ls, s2, noise = data
+    post = Posterior(x, y, ls, s2, noise)
+    best = float(post.predict(x, return_var=False)[0].min())
+
+    def ei_at(z):
+        m, v, _, _ = post.mean_var_grad(z)
+        return expected_improvement(np.array([m]), np.array([math.sqrt(v + noise)]), best)[0]
+
+    z = np.array([0.31, 0.62, 0.47])
+    m, v, dm, dv = post.mean_var_grad(z)
+    s = math.sqrt(v + noise)
+    e, de = expected_improvement_grad(m, s, dm, dv / (2 * s), best)
+    assert e == pytest.approx(ei_at(z), rel=1e-12)
+    h = 1e-6
+    fd = np.array([(ei_at(z + h * u) - ei_at(z - h * u)) / (2 * h) for u in np.eye(3)])
+    np.testing.assert_allclose(de, fd, rtol=1e-4, atol=1e-9)
+
+
+# --------------------------------------------------------------------------- hyperparameters
+
+
+def test_fit_hyper_finds_a_smooth_signal_and_respects_the_noise_floor():
+    rng = np.random.default_rng(0)
+    x = rng.random((30, 2))
+    y = np.sin(3 * x[:, 0])  # depends on x0 only, noiseless
+    y = (y - y.mean()) / y.std()
+    h = fit_hyper(x, y)
+    assert h.length_scale.shape == (2,)
+    assert h.noise_var == pytest.approx(1e-4, rel=1e-3)  # at the floor: the data are noiseless
+    assert h.length_scale[1] > 10 * h.length_scale[0]  # the irrelevant input gets a long length scale
+    pure = rng.standard_normal(30)
+    hn = fit_hyper(x, (pure - pure.mean()) / pure.std())
+    assert hn.noise_var > 0.5  # pure noise is mostly explained as noise
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="tuners/gp/hyper.py fit_hyper: a warm start from a degenerate fit stays there (L-BFGS-B from "
+    "length scales at the 1e3 bound, no restart and no comparison with the default start)",
+)
+def test_warm_started_fit_is_not_much_worse_than_a_cold_one():
+    rng = np.random.default_rng(3)
+    x = rng.random((60, 3))
+    y = quadratic(x)
+    y = (y - y.mean()) / y.std()
+    degenerate = Hyper(signal_var=1.0, length_scale=np.array([1e3, 1e3, 1e-3]), noise_var=1e-4)  # as GP-BO fits at n = 5
+    warm, cold = fit_hyper(x, y, init=degenerate), fit_hyper(x, y)
+    assert _lml(x, y, cold) > 100  # a noiseless quadratic is explained very well...
+    assert _lml(x, y, warm) > _lml(x, y, cold) - 1.0  # ...and the warm start must find that too
+
+
+# --------------------------------------------------------------------------- the backend
+
+
+def _noise_gpbo(n: int = 12, seed: int = 0, **options) -> GPBO:
+    """A GP-BO built for the plus rule: n/2 points observed twice each, with costs 1 and 2.
+
+    Only noise explains two values at one point, so the fitted noise dwarfs the signal.
+    """
+    opt = tuners.make_optimizer("gp-bo", context=synthetic_context(3, 60), seed=seed, n_candidates=200, **options)
+    rng = np.random.default_rng(100 + seed)
+    u = np.repeat(rng.random((n // 2, 3)), 2, axis=0)
+    c = 1.0 + np.tile([0.0, 1.0], n // 2)
+    opt.tell(u, c, np.log(c))
+    return opt
+
+
+def _run_noise(opt: GPBO, iterations: int) -> None:
+    rng = np.random.default_rng(7)
+    for _ in range(iterations):
+        u = opt.ask(1)
+        assert u.shape == (1, 3) and np.all((u >= 0) & (u <= 1))
+        c = 1.0 + rng.random(1)
+        opt.tell(u, c, np.log(c))
+
+
+def test_plus_rule_fires_and_gives_up_on_noise():
+    opt = _noise_gpbo()
+    _run_noise(opt, 8)
+    s = opt.stats
+    assert s["iterations"] == 8 and s["refits"] == 8
+    assert s["plus_fired"] > 0 and s["plus_gave_up"] > 0
+    successes = s["plus_fired"] - s["plus_gave_up"]
+    extra = s["plus_retries"] - 5 * s["plus_gave_up"]  # each give-up costs exactly 5 retries
+    assert successes <= extra <= 5 * successes
+    # here the signal is below the noise: no length scale can help, every firing gives up
+    assert s["plus_fired"] == s["plus_gave_up"] == s["iterations"] and s["plus_retries"] == 5 * s["plus_gave_up"]
+
+
+def test_plus_rule_retry_count_follows_max_plus_retries():
+    opt = _noise_gpbo(max_plus_retries=2)
+    _run_noise(opt, 5)
+    s = opt.stats
+    assert s["plus_gave_up"] > 0
+    successes = s["plus_fired"] - s["plus_gave_up"]
+    extra = s["plus_retries"] - 2 * s["plus_gave_up"]
+    assert successes <= extra <= 2 * successes
+
+
+@pytest.mark.parametrize("options", [{"exploration_ratio": 0.0}, {"max_plus_retries": 0}])
+def test_plus_rule_can_be_switched_off(options):
+    opt = _noise_gpbo(**options)
+    _run_noise(opt, 5)
+    assert opt.stats["plus_fired"] == opt.stats["plus_retries"] == opt.stats["plus_gave_up"] == 0
+
+
+def _scripted(opt: GPBO, script):
+    """Replace GPBO._acquire: record the length scales, answer with scripted latent stds.
+
+    ``script`` is a list of "ok"/"low" per call: "ok" returns a std above the plus threshold.
+    """
+    calls = []
+    original = opt._acquire
+
+    def fake(post, cand):
+        x, _ = original(post, cand)
+        calls.append((post.length_scale.copy(), post.signal_var, post.noise_var, x))
+        thr = opt.exploration_ratio * math.sqrt(post.noise_var)
+        return x, (10.0 * thr if script[len(calls) - 1] == "ok" else 0.1 * thr)
+
+    opt._acquire = fake
+    return calls
+
+
+def _smooth_gpbo(n=10):
+    opt = tuners.make_optimizer("gp-bo", context=synthetic_context(3, 60), seed=1, n_candidates=200)
+    u = np.random.default_rng(5).random((n, 3))
+    c = 1.0 + np.sin(3 * u[:, 0]) + u[:, 1]
+    opt.tell(u, c, np.log(c))
+    return opt
+
+
+def test_plus_rule_divides_length_scales_by_iteration_then_by_ten():
+    """Each retry: length scales / (n 10^(j-1)); the point of the first good retry is kept."""
+    opt = _smooth_gpbo()
+    calls = _scripted(opt, ["low", "low", "low", "ok"])
+    x = opt.next_point()
+    ls0, s2, noise, _ = calls[0]
+    assert math.sqrt(s2) >= opt.exploration_ratio * math.sqrt(noise)  # not the shortcut case
+    assert len(calls) == 4
+    n = 10
+    for j, (ls, _, _, _) in enumerate(calls[1:], start=1):
+        np.testing.assert_allclose(ls, ls0 / (n * 10.0 ** (j - 1)), rtol=1e-12)
+    np.testing.assert_array_equal(x, calls[-1][3])
+    assert opt.stats == {"iterations": 1, "refits": 1, "plus_fired": 1, "plus_retries": 3, "plus_gave_up": 0}
+
+
+def test_plus_rule_gives_up_after_five_retries_and_keeps_the_last_point():
+    opt = _smooth_gpbo()
+    calls = _scripted(opt, ["low"] * 6)
+    x = opt.next_point()
+    assert len(calls) == 6
+    np.testing.assert_allclose(calls[-1][0], calls[0][0] / (10 * 10.0**4), rtol=1e-12)
+    np.testing.assert_array_equal(x, calls[-1][3])
+    assert opt.stats["plus_retries"] == 5 and opt.stats["plus_gave_up"] == 1
+
+
+def test_plus_rule_shortcut_when_the_signal_is_below_the_noise():
+    """sigma_F <= sigma_f always, so only the last retry (length scales / (n 1e4)) is computed."""
+    opt = _noise_gpbo(n=10)
+    calls = _scripted(opt, ["low"] * 6)
+    x = opt.next_point()
+    ls0, s2, noise, _ = calls[0]
+    assert math.sqrt(s2) < opt.exploration_ratio * math.sqrt(noise)
+    assert len(calls) == 2
+    np.testing.assert_allclose(calls[1][0], ls0 / (10 * 1e4), rtol=1e-12)
+    np.testing.assert_array_equal(x, calls[1][3])
+    assert opt.stats["plus_retries"] == 5 and opt.stats["plus_gave_up"] == 1
+
+
+def test_seed_points_come_first_and_observed_points_count():
+    opt = tuners.make_optimizer("gp-bo", context=synthetic_context(3, 30), seed=0, n_candidates=200)
+    for _ in range(4):
+        u = opt.ask(1)
+        c = quadratic(u)
+        opt.tell(u, c, np.log(c))
+    assert opt.stats["iterations"] == 0  # the 4 seed points are random
+    opt.ask(1)
+    assert opt.stats["iterations"] == 1
+    # points observed from outside (a stage's initial points) replace seed points
+    other = tuners.make_optimizer("gp-bo", context=synthetic_context(3, 30), seed=0, n_candidates=200)
+    u = np.random.default_rng(1).random((4, 3))
+    other.observe(u, quadratic(u), np.log(quadratic(u)))
+    other.ask(1)
+    assert other.stats["iterations"] == 1
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")  # the xfail below
+@pytest.mark.parametrize("transform", ["none", "log"])
+@pytest.mark.parametrize("huge", [1e300, math.inf])
+def test_huge_and_infinite_costs_keep_the_asks_finite(transform, huge):
+    opt = tuners.make_optimizer("gp-bo", context=synthetic_context(3, 30), seed=0, transform=transform, n_candidates=300)
+    rng = np.random.default_rng(0)
+    for i in range(12):
+        u = opt.ask(1) if i >= 6 else rng.random((1, 3))
+        assert u.shape == (1, 3) and np.all(np.isfinite(u)) and np.all((u >= 0) & (u <= 1))
+        c = quadratic(u)
+        lc = np.log(c)
+        if i in (2, 7):  # a crash: huge cost (its log stays finite, as the loop guarantees)
+            c, lc = np.array([huge]), np.array([700.0])
+        opt.tell(u, c, lc)
+    post = opt._posterior()
+    mu, var = post.predict(rng.random((50, 3)))
+    assert np.all(np.isfinite(post.y)) and np.all(np.isfinite(mu)) and np.all(np.isfinite(var))
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="tuners/backends/gp_bo.py _posterior: y.std() overflows for costs above ~1.3e154 (inf costs are "
+    "stored as 1.8e305 by tell), the fallback sd = 1.0 leaves the targets unstandardised (|y| ~ 1e305) and "
+    "every hyperparameter fit silently returns its start values",
+)
+def test_a_huge_cost_does_not_break_the_standardisation():
+    opt = tuners.make_optimizer("gp-bo", context=synthetic_context(3, 30), seed=0, n_candidates=200)
+    rng = np.random.default_rng(0)
+    u = rng.random((10, 3))
+    c = quadratic(u)
+    c[3] = math.inf  # e.g. a crashed square episode with a long cap: exp(log_cost) overflows
+    opt.tell(u, c, np.log(np.minimum(c, 1e300)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        post = opt._posterior()
+    assert np.abs(post.y).max() < 10.0  # standardised targets
+    assert np.std(post.y) == pytest.approx(1.0)
+
+
+def test_transforms_share_the_seed_points_and_then_differ():
+    a, _ = drive("gp-bo", 0, 10, transform="none", n_candidates=300)
+    b, _ = drive("gp-bo", 0, 10, transform="log", n_candidates=300)
+    np.testing.assert_array_equal(a[:4], b[:4])
+    assert not np.allclose(a[4:], b[4:])
+
+
+@pytest.mark.parametrize(
+    "option, value",
+    [
+        ("transform", "logarithm"),
+        ("transform", None),
+        ("n_seed_points", 0),
+        ("n_seed_points", 2.5),
+        ("active_set", 5),
+        ("n_candidates", True),
+        ("n_polish", -1),
+        ("max_plus_retries", -1),
+    ],
+)
+def test_invalid_option_is_refused_by_name(option, value):
+    with pytest.raises(ValueError, match=f"'{option}'"):
+        tuners.make_optimizer("gp-bo", context=synthetic_context(), seed=0, **{option: value})
+
+
+@pytest.mark.xfail(strict=True, reason="tuners/backends/gp_bo.py GPBO.__init__ does not validate exploration_ratio")
+@pytest.mark.parametrize("value", [math.nan, -0.5])
+def test_invalid_exploration_ratio_is_refused_by_name(value):
+    with pytest.raises(ValueError, match="exploration_ratio"):
+        tuners.make_optimizer("gp-bo", context=synthetic_context(), seed=0, exploration_ratio=value)
+
+
+def test_active_set_caps_the_model_and_keeps_the_best_point():
+    opt = tuners.make_optimizer("gp-bo", context=synthetic_context(3, 60), seed=0, active_set=20, n_candidates=200)
+    u = np.random.default_rng(2).random((45, 3))
+    c = quadratic(u)
+    opt.tell(u, c, np.log(c))
+    post = opt._posterior()
+    assert post.x.shape == (20, 3)
+    assert any(np.array_equal(row, u[np.argmin(c)]) for row in post.x)
+    v = opt.ask(1)
+    assert v.shape == (1, 3) and np.all((v >= 0) & (v <= 1))

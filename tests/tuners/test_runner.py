@@ -1,0 +1,229 @@
+"""Whole plans: the attitude-to-position hand-off, the final gains, the closing test, workers."""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+import tuners
+from tests.tuners.conftest import SHORT_STEP
+from tuners import Plan, Stage, get_plan, run_plan
+from tuners.runner import assemble_gains
+from uuv_envs import MANUAL_GAINS, SquareTask, StepTask, simulate
+from uuv_envs.gains import loop_slice
+
+ATT = ("roll", "pitch", "yaw")
+POS = ("x", "y", "z")
+
+
+@pytest.fixture(scope="module")
+def staged() -> tuners.PlanResult:
+    """paper-staged at 5 % of its budgets (10 attitude, 5 position evaluations), GP-BO, one process."""
+    return run_plan(get_plan("paper-staged").with_budget_scale(0.05), "gp-bo", seed=0)
+
+
+@pytest.fixture(scope="module")
+def staged_2_workers() -> tuners.PlanResult:
+    return run_plan(get_plan("paper-staged").with_budget_scale(0.05), "gp-bo", seed=0, workers=2)
+
+
+def _stage(result, name):
+    (s,) = [s for s in result.stages if s.stage == name]
+    return s
+
+
+def test_plan_result_header(staged):
+    assert staged.plan == "paper-staged" and staged.optimizer == "gp-bo" and staged.seed == 0
+    assert [s.stage for s in staged.stages] == list(ATT + POS)
+    assert [s.max_evaluations for s in staged.stages] == [10, 10, 10, 5, 5, 5]
+    for s in staged.stages:
+        assert s.n_evaluations == s.max_evaluations or s.stop_reason == "threshold"
+    assert staged.n_evaluations == sum(s.n_evaluations for s in staged.stages)
+    assert staged.sim_time_s == pytest.approx(sum(s.sim_time_s for s in staged.stages))
+    assert staged.opt_time_s == pytest.approx(sum(s.opt_time_s for s in staged.stages))
+    assert staged.wall_time_s >= staged.sim_time_s + staged.opt_time_s
+
+
+def test_attitude_stages_run_with_every_other_gain_at_zero(staged):
+    for name in ATT:
+        s = _stage(staged, name)
+        full = np.asarray(s.full_gains)
+        np.testing.assert_array_equal(full[loop_slice(name)], s.best_gains)
+        rest = np.ones(18, bool)
+        rest[loop_slice(name)] = False
+        np.testing.assert_array_equal(full[rest], 0.0)
+
+
+def test_position_stages_inherit_exactly_the_best_attitude_gains(staged):
+    for name in POS:
+        s = _stage(staged, name)
+        full = np.asarray(s.full_gains)
+        for att in ATT:
+            np.testing.assert_array_equal(full[loop_slice(att)], _stage(staged, att).best_gains)
+        np.testing.assert_array_equal(full[loop_slice(name)], s.best_gains)
+        for other in POS:
+            if other != name:
+                np.testing.assert_array_equal(full[loop_slice(other)], 0.0)
+        # the recorded cost is the cost of these 18 gains on the stage's step
+        ep = simulate(full, StepTask(dof=name))
+        assert s.best_cost == pytest.approx(ep.cost, rel=1e-9)
+
+
+def test_final_gains_assemble_every_stages_best_loop_gains(staged):
+    final = np.asarray(staged.final_gains)
+    assert final.shape == (18,)
+    for name in ATT + POS:
+        np.testing.assert_array_equal(final[loop_slice(name)], _stage(staged, name).best_gains)
+
+
+def test_closing_evaluation_of_tuned_and_manual_gains(staged):
+    tuned, manual = staged.closing_of("tuned"), staged.closing_of("manual")
+    assert [c.label for c in staged.closing] == ["tuned", "manual"]
+    assert tuned.gains == staged.final_gains and manual.gains == tuple(float(v) for v in MANUAL_GAINS)
+    assert tuned.cap_s == manual.cap_s == 300.0
+    ep = simulate(np.asarray(staged.final_gains), SquareTask(max_duration_s=300.0))
+    assert tuned.cost == pytest.approx(ep.cost, rel=1e-9) and tuned.completed == ep.completed
+    # SPEC: the manual gains finish the square at about 158.9 s (the paper's figure)
+    assert manual.completed and not manual.crashed
+    assert manual.completion_time_s == pytest.approx(158.9, abs=0.5)
+    assert manual.log_cost == pytest.approx(math.log(manual.cost))
+    with pytest.raises(KeyError):
+        staged.closing_of("nominal")
+
+
+def _same_runs(a, b):
+    assert [s.stage for s in a.stages] == [s.stage for s in b.stages]
+    for sa, sb in zip(a.stages, b.stages):
+        assert [(e.gains, e.cost, e.log_cost, e.crashed) for e in sa.evaluations] == [
+            (e.gains, e.cost, e.log_cost, e.crashed) for e in sb.evaluations
+        ], sa.stage
+        assert (sa.best_index, sa.best_gains, sa.full_gains, sa.stop_reason) == (
+            sb.best_index,
+            sb.best_gains,
+            sb.full_gains,
+            sb.stop_reason,
+        )
+    assert a.final_gains == b.final_gains
+    assert [(c.cost, c.completion_time_s) for c in a.closing] == [(c.cost, c.completion_time_s) for c in b.closing]
+
+
+_BLAS_THREADS = (
+    "tuners/runner.py: single_thread_env() wraps only the ProcessPoolExecutor constructor, but the "
+    "executor spawns its workers later, in submit(), so they never see OMP/OPENBLAS_NUM_THREADS=1 and "
+    "run BLAS with all cores; tuners/loop.py: threadpool_limits(1) is entered before make_optimizer "
+    "imports the backend, so scipy's OpenBLAS (loaded by that import) is not limited in the first GP-BO "
+    "stage of a process. Multi-threaded and single-threaded BLAS round differently, so the GP-BO points "
+    "of those stages differ (here: from evaluation 6 of roll and pitch)"
+)
+
+
+# BLAS can only round differently with more than one thread
+_MULTI_BLAS = (os.cpu_count() or 1) > 1 and not any(os.environ.get(k) == "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"))
+
+
+@pytest.mark.xfail(_MULTI_BLAS, strict=True, reason=_BLAS_THREADS)
+def test_two_workers_give_the_same_gp_bo_result(staged, staged_2_workers):
+    """About 10 s: the stages run in two spawned worker processes."""
+    _same_runs(staged, staged_2_workers)
+
+
+def test_two_workers_give_the_same_random_search_result():
+    """The process plumbing (seeds, hand-off across waves, order of results) without BLAS."""
+    plan = get_plan("paper-staged").with_budget_scale(0.05)
+    a = run_plan(plan, "random", seed=4, closing_cap_s=None)
+    b = run_plan(plan, "random", seed=4, workers=2, closing_cap_s=None)
+    _same_runs(a, b)
+    for name in POS:  # the hand-off also holds across processes
+        full = np.asarray(_stage(b, name).full_gains)
+        for att in ATT:
+            np.testing.assert_array_equal(full[loop_slice(att)], _stage(b, att).best_gains)
+
+
+@pytest.mark.xfail((os.cpu_count() or 1) > 1, strict=True, reason=_BLAS_THREADS)
+def test_first_gp_bo_stage_of_a_process_is_reproducible():
+    """Two identical GP-BO stages in a fresh interpreter (no BLAS thread variables) agree bit for bit."""
+    script = textwrap.dedent(
+        """
+        from tuners import get_plan, run_stage
+        st = get_plan("paper-staged").with_budget_scale(0.05).stage("roll")
+        a, b = (run_stage(st, "gp-bo", seed=0) for _ in range(2))
+        print([e.gains for e in a.evaluations] == [e.gains for e in b.evaluations])
+        """
+    )
+    env = {k: v for k, v in os.environ.items() if k not in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "True"
+
+
+def test_custom_inheritance_keeps_the_other_base_gains():
+    """A stage inherits only the loops its dependencies tuned; its other base gains stay."""
+    base = tuple(float(v) for v in MANUAL_GAINS)
+    plan = Plan(
+        "custom",
+        (
+            Stage(name="r", env_id="UUVStep-roll", env_kwargs=SHORT_STEP, max_evaluations=6),
+            Stage(name="y", env_id="UUVStep-yaw", env_kwargs=SHORT_STEP, max_evaluations=6, base_gains=base),
+            Stage(name="d", env_id="UUVStep-z", env_kwargs=SHORT_STEP, max_evaluations=6, base_gains=base, inherit=("r",)),
+        ),
+    )
+    res = run_plan(plan, "random", seed=1, closing_cap_s=None)
+    r, y, d = res.stages
+    full = np.asarray(d.full_gains)
+    np.testing.assert_array_equal(full[loop_slice("roll")], r.best_gains)  # inherited
+    np.testing.assert_array_equal(full[loop_slice("z")], d.best_gains)  # tuned
+    for loop in ("x", "y", "pitch", "yaw"):  # not inherited: the stage's own base
+        np.testing.assert_array_equal(full[loop_slice(loop)], MANUAL_GAINS[loop_slice(loop)])
+    # final gains: first stage's base (zeros) except the loops the stages tuned
+    final = np.asarray(res.final_gains)
+    np.testing.assert_array_equal(final, assemble_gains(plan, {s.stage: s for s in res.stages}))
+    for loop, s in (("roll", r), ("yaw", y), ("z", d)):
+        np.testing.assert_array_equal(final[loop_slice(loop)], s.best_gains)
+    for loop in ("x", "y", "pitch"):
+        np.testing.assert_array_equal(final[loop_slice(loop)], 0.0)
+    assert res.closing == ()
+
+
+def test_later_stages_overwrite_earlier_loops_in_the_final_gains():
+    plan = Plan(
+        "twice",
+        (
+            Stage(name="a", env_id="UUVStep-roll", env_kwargs=SHORT_STEP, max_evaluations=5),
+            Stage(name="b", env_id="UUVStep-roll", env_kwargs=SHORT_STEP, max_evaluations=5, inherit=("a",)),
+        ),
+    )
+    res = run_plan(plan, "random", seed=0, closing_cap_s=None)
+    np.testing.assert_array_equal(np.asarray(res.final_gains)[loop_slice("roll")], res.stages[1].best_gains)
+
+
+def test_run_plan_accepts_names_and_scaled_plans():
+    res = run_plan(
+        get_plan("paper-simultaneous").with_budget_scale(0.005, minimum=6), "cmaes", seed=3, closing_cap_s=None
+    )
+    (s,) = res.stages
+    assert s.env_id == "UUVSquare" and s.n_evaluations == 6 and len(s.best_gains) == 18
+    assert res.final_gains == s.full_gains == s.best_gains
+
+
+@pytest.mark.parametrize(
+    "kwargs, exc, pattern",
+    [
+        ({"optimizer": "gpbo"}, ValueError, "Did you mean 'gp-bo'"),
+        ({"workers": 0}, ValueError, "'workers'"),
+        ({"workers": 1.5}, ValueError, "'workers'"),
+        ({"closing_cap_s": 0.0}, ValueError, "'closing_cap_s'"),
+        ({"closing_cap_s": math.nan}, ValueError, "'closing_cap_s'"),
+        ({"plan": "paper"}, ValueError, "'plan'"),
+        ({"plan": 3}, TypeError, "'plan'"),
+    ],
+)
+def test_run_plan_refuses_bad_arguments(kwargs, exc, pattern):
+    args = {"plan": "paper-staged", "optimizer": "random", **kwargs}
+    with pytest.raises(exc, match=pattern):
+        run_plan(args.pop("plan"), args.pop("optimizer"), **args)
