@@ -102,7 +102,10 @@ def _check(args: argparse.Namespace, parser: argparse.ArgumentParser):
                     + did_you_mean(name, optimizers)
                 )
             try:  # catch bad option names or values now, not in every run
-                _probe_optimizer(name, opts)
+                from benchmarks.grid import _resolve_optimizer
+                from tuners.optimizer import check_options
+
+                check_options(_resolve_optimizer(name), opts)
             except (TypeError, ValueError) as exc:
                 parser.error(f"--options for {name!r} are not accepted: {exc}")
     store = RecordStore(args.out)
@@ -118,17 +121,6 @@ def _check(args: argparse.Namespace, parser: argparse.ArgumentParser):
             parser.error(str(exc))
     specs = make_grid(optimizers, plans, seeds, budget_scale=scale, options=options)
     return specs, store, client
-
-
-def _probe_optimizer(name: str, options: dict) -> None:
-    """Build (and close) the optimiser on a tiny stage with ``options``; raises on bad options."""
-    from benchmarks.grid import _resolve_optimizer
-    from tuners.loop import StageContext
-    from tuners.optimizer import make_optimizer
-    from tuners.plans import Stage
-
-    ctx = StageContext.build(Stage(name="probe", env_id="UUVStep-yaw", max_evaluations=2))
-    make_optimizer(_resolve_optimizer(name), context=ctx, seed=0, **options).close()
 
 
 def _run(argv: Sequence[str]) -> int:

@@ -12,7 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from tuners.optimizer import check_optimizer_name, optimizer_names
+from tuners.optimizer import check_optimizer_name, check_options, optimizer_names
 from tuners.plans import get_plan, plan_names
 
 __all__ = ["main"]
@@ -81,7 +81,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ValueError(f"--closing-cap must be > 0 s. Got {args.closing_cap} instead.")
         if args.budget_scale != 1.0:
             plan = plan.with_budget_scale(args.budget_scale)
-    except ValueError as exc:
+        check_options(optimizer, options)
+    except (TypeError, ValueError) as exc:
         parser.error(str(exc))
     run_dir = args.out / f"{plan.name}_{optimizer}_seed{args.seed}"
     try:

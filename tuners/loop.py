@@ -20,7 +20,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 import uuv_envs  # noqa: F401  (registers the environments)
-from tuners.optimizer import Optimizer, check_optimizer_name, make_optimizer
+from tuners.optimizer import Optimizer, check_optimizer_name, load_factory
 from tuners.plans import Stage
 from tuners.results import Evaluation, StageResult
 from tuners.space import SearchSpace
@@ -200,9 +200,12 @@ def run_stage(
             bar.set_postfix(best=f"{best:.4g}", refresh=False)
         return hit
 
+    # one BLAS thread: small matrices, and results that do not depend on the thread count. The
+    # backend (and the libraries it loads) is imported first so that the limit covers them.
+    t0 = time.perf_counter()
+    factory = load_factory(name)
     with threadpool_limits(limits=1):
-        t0 = time.perf_counter()
-        opt = make_optimizer(name, context=ctx, seed=sseed, **dict(options or {}))
+        opt = factory(context=ctx, seed=sseed, **dict(options or {}))
         opt_time += time.perf_counter() - t0
         try:
             hit = False

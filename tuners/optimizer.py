@@ -15,7 +15,15 @@ import numpy as np
 
 from uuv_envs._validation import did_you_mean
 
-__all__ = ["Optimizer", "OptimizerContext", "register_optimizer", "make_optimizer", "optimizer_names"]
+__all__ = [
+    "Optimizer",
+    "OptimizerContext",
+    "register_optimizer",
+    "make_optimizer",
+    "load_factory",
+    "check_options",
+    "optimizer_names",
+]
 
 
 class OptimizerContext(Protocol):  # pragma: no cover - typing only
@@ -85,10 +93,27 @@ def check_optimizer_name(name: object) -> str:
     return str(name)
 
 
-def make_optimizer(name: str, *, context: OptimizerContext, seed: int, **options: Any) -> Optimizer:
-    """Instantiate the backend ``name`` for a stage."""
+def load_factory(name: str) -> Factory:
+    """The factory of backend ``name``, importing its module (and so its libraries) now."""
     factory = _REGISTRY[check_optimizer_name(name)]
     if isinstance(factory, str):
         module, attr = factory.split(":")
         factory = getattr(importlib.import_module(module), attr)
-    return factory(context=context, seed=seed, **options)
+    return factory
+
+
+def make_optimizer(name: str, *, context: OptimizerContext, seed: int, **options: Any) -> Optimizer:
+    """Instantiate the backend ``name`` for a stage."""
+    return load_factory(name)(context=context, seed=seed, **options)
+
+
+def check_options(name: str, options: dict[str, Any]) -> None:
+    """Build (and close) backend ``name`` with ``options`` on a tiny stage; raises on bad options.
+
+    Lets command-line tools reject a misspelt or out-of-range option before any run starts.
+    """
+    from tuners.loop import StageContext
+    from tuners.plans import Stage
+
+    ctx = StageContext.build(Stage(name="probe", env_id="UUVStep-yaw", max_evaluations=2))
+    make_optimizer(name, context=ctx, seed=0, **options).close()

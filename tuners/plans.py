@@ -123,10 +123,11 @@ class Stage:
                     f"Got {self.box!r} instead."
                 )
             object.__setattr__(self, "box", tuple((float(a), float(b)) for a, b in box))
-        pts = np.asarray(self.initial_points, dtype=float).reshape(-1, d) if len(self.initial_points) else np.zeros((0, d))
-        if len(self.initial_points) and (
-            np.asarray(self.initial_points, dtype=float).shape != (len(self.initial_points), d) or not np.all(np.isfinite(pts))
-        ):
+        try:
+            pts = np.asarray(self.initial_points, dtype=float) if len(self.initial_points) else np.zeros((0, d))
+        except (TypeError, ValueError):
+            pts = None
+        if pts is None or pts.ndim != 2 or pts.shape[1] != d or not np.all(np.isfinite(pts)):
             raise ValueError(
                 f"The 'initial_points' parameter of {owner} must be rows of {d} finite gains. "
                 f"Got {self.initial_points!r} instead."
@@ -297,14 +298,22 @@ def plan_from_dict(data: Mapping[str, Any], *, source: str = "plan") -> Plan:
         for key in ("env_kwargs", "cost_threshold"):
             if key in st:
                 kwargs[key] = st[key]
-        for key in ("loops", "inherit"):
+        for key in ("loops", "inherit", "base_gains"):
             if key in st:
-                kwargs[key] = tuple(st[key])
+                v = st[key]
+                if isinstance(v, str) or not isinstance(v, Sequence):
+                    raise ValueError(f"{where}: field {key!r} must be an array. Got {v!r} instead.")
+                kwargs[key] = tuple(v)
         for key in ("box", "initial_points"):
             if key in st:
-                kwargs[key] = tuple(tuple(row) for row in st[key])
-        if "base_gains" in st:
-            kwargs["base_gains"] = tuple(st["base_gains"])
+                v = st[key]
+                if (
+                    isinstance(v, str)
+                    or not isinstance(v, Sequence)
+                    or not all(isinstance(row, Sequence) and not isinstance(row, str) for row in v)
+                ):
+                    raise ValueError(f"{where}: field {key!r} must be an array of arrays (rows). Got {v!r} instead.")
+                kwargs[key] = tuple(tuple(row) for row in v)
         try:
             stages.append(Stage(**kwargs))
         except (TypeError, ValueError) as exc:

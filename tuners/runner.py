@@ -7,7 +7,7 @@ import os
 import time
 from collections.abc import Mapping
 from concurrent.futures import ProcessPoolExecutor
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from typing import Any
 
 import numpy as np
@@ -41,14 +41,32 @@ def single_thread_env():
 
 def _worker_init() -> None:
     import numba
+    from threadpoolctl import threadpool_limits
 
     numba.set_num_threads(1)
+    threadpool_limits(limits=1)  # for the whole life of the worker
     try:  # torch, if the RL extra is installed
         import torch
 
         torch.set_num_threads(1)
     except ImportError:
         pass
+
+
+@contextmanager
+def _pool_closer():
+    """Yields ``register(pool) -> pool``; shuts the registered pools down on exit."""
+    pools: list[ProcessPoolExecutor] = []
+
+    def register(pool: ProcessPoolExecutor) -> ProcessPoolExecutor:
+        pools.append(pool)
+        return pool
+
+    try:
+        yield register
+    finally:
+        for p in pools:
+            p.shutdown(cancel_futures=True)
 
 
 def _inherited(stage: Stage, done: Mapping[str, StageResult]) -> dict[str, np.ndarray]:
@@ -138,16 +156,16 @@ def run_plan(
     done: dict[str, StageResult] = {}
     options = dict(options or {})
     pool = None
-    try:
+    # worker processes start lazily (at submit) and must inherit one-thread settings
+    with single_thread_env() if workers > 1 else nullcontext(), _pool_closer() as closer:
         for wave in plan.waves():
             if workers > 1 and len(wave) > 1:
                 if pool is None:
                     import multiprocessing as mp
 
-                    with single_thread_env():
-                        pool = ProcessPoolExecutor(
-                            max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_worker_init
-                        )
+                    pool = closer(
+                        ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_worker_init)
+                    )
                 futures = [
                     pool.submit(
                         run_stage,
@@ -168,9 +186,6 @@ def run_plan(
                     done[st.name] = run_stage(
                         st, optimizer, seed=seed, inherited=_inherited(st, done), options=options, progress=progress
                     )
-    finally:
-        if pool is not None:
-            pool.shutdown(cancel_futures=True)
     final = assemble_gains(plan, done)
     closing: tuple[ClosingEvaluation, ...] = ()
     if closing_cap_s is not None:

@@ -66,7 +66,10 @@ def test_toml_plan_through_the_cli(tmp_path):
     plan.write_text(
         'name = "mine"\n[[stages]]\nname = "yaw"\nenv = "UUVStep-yaw"\nenv_kwargs = { duration_s = 5.0 }\nmax_evaluations = 4\n'
     )
-    assert main(["--plan", str(plan), "--optimizer", "random", "--out", str(tmp_path / "o"), "--no-progress", "--closing-cap", "50"]) == 0
+    assert (
+        main(["--plan", str(plan), "--optimizer", "random", "--out", str(tmp_path / "o"), "--no-progress", "--closing-cap", "50"])
+        == 0
+    )
     res = _check_run_dir(tmp_path / "o" / "mine_random_seed0")
     assert res.stages[0].n_evaluations == 4
 
@@ -126,11 +129,6 @@ def test_malformed_plan_file_exits_with_code_2(tmp_path, capsys):
     _fails(["--plan", str(plan), "--out", str(tmp_path / "o")], capsys, must_name="Did you mean 'UUVStep-roll'?")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="tuners/cli.py main catches only ValueError around get_plan: a plan file whose max_evaluations "
-    "is 1.5 or '10' raises TypeError (tuners/plans.py Stage) and ends in a traceback, exit code 1",
-)
 @pytest.mark.parametrize("value", ["1.5", '"10"'])
 def test_plan_file_type_error_exits_with_code_2(tmp_path, capsys, value):
     plan = tmp_path / "bad.toml"
@@ -138,12 +136,6 @@ def test_plan_file_type_error_exits_with_code_2(tmp_path, capsys, value):
     _fails(["--plan", str(plan), "--out", str(tmp_path / "o")], capsys, must_name="'max_evaluations'")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="tuners/cli.py does not check --options against the backend before running: a bad value or "
-    "an unknown option raises ValueError/TypeError from the backend's constructor inside run_plan "
-    "(traceback, exit code 1, and an empty run folder is left behind)",
-)
 @pytest.mark.parametrize("options, name", [('{"transform": "cube"}', "'transform'"), ('{"trasnform": "log"}', "trasnform")])
 def test_bad_backend_options_exit_with_code_2(tmp_path, capsys, options, name):
     _fails(["--options", options, "--budget-scale", "0.05", "--out", str(tmp_path), "--no-progress"], capsys, must_name=name)

@@ -134,12 +134,6 @@ def test_model_based_backends_reach_1e_2_on_the_quadratic(name, budget):
         assert quadratic(x).min() < 0.01, (name, seed)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="gp/hyper.py fit_hyper warm start: a degenerate early fit (length scale at the 1e3 bound or a "
-    "noise-only model) is kept for the whole run (gp_bo.py _posterior passes init=self.hyper, restarts=0); "
-    "with cold fits every seed 0-9 reaches < 3e-4 by evaluation 30",
-)
 def test_gp_bo_reaches_1e_3_on_the_quadratic():
     """A noiseless 3-D quadratic is the easiest case of GP-BO: 60 evaluations must reach 1e-3."""
     bests = [quadratic(drive("gp-bo", seed, 60)[0]).min() for seed in range(4)]

@@ -185,11 +185,6 @@ def test_fit_hyper_finds_a_smooth_signal_and_respects_the_noise_floor():
     assert hn.noise_var > 0.5  # pure noise is mostly explained as noise
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="tuners/gp/hyper.py fit_hyper: a warm start from a degenerate fit stays there (L-BFGS-B from "
-    "length scales at the 1e3 bound, no restart and no comparison with the default start)",
-)
 def test_warm_started_fit_is_not_much_worse_than_a_cold_one():
     rng = np.random.default_rng(3)
     x = rng.random((60, 3))
@@ -356,12 +351,6 @@ def test_huge_and_infinite_costs_keep_the_asks_finite(transform, huge):
     assert np.all(np.isfinite(post.y)) and np.all(np.isfinite(mu)) and np.all(np.isfinite(var))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="tuners/backends/gp_bo.py _posterior: y.std() overflows for costs above ~1.3e154 (inf costs are "
-    "stored as 1.8e305 by tell), the fallback sd = 1.0 leaves the targets unstandardised (|y| ~ 1e305) and "
-    "every hyperparameter fit silently returns its start values",
-)
 def test_a_huge_cost_does_not_break_the_standardisation():
     opt = tuners.make_optimizer("gp-bo", context=synthetic_context(3, 30), seed=0, n_candidates=200)
     rng = np.random.default_rng(0)
@@ -401,7 +390,6 @@ def test_invalid_option_is_refused_by_name(option, value):
         tuners.make_optimizer("gp-bo", context=synthetic_context(), seed=0, **{option: value})
 
 
-@pytest.mark.xfail(strict=True, reason="tuners/backends/gp_bo.py GPBO.__init__ does not validate exploration_ratio")
 @pytest.mark.parametrize("value", [math.nan, -0.5])
 def test_invalid_exploration_ratio_is_refused_by_name(value):
     with pytest.raises(ValueError, match="exploration_ratio"):

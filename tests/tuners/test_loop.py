@@ -103,14 +103,7 @@ def test_crashed_evaluations_get_the_finite_penalty_and_the_run_goes_on(name):
     [
         "tpe",
         "cmaes",
-        pytest.param(
-            "gp-bo",
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="the fit_hyper warm-start trap (see test_gp_bo.py): 11 crashes in the last 10 of 4 x 40 "
-                "evaluations (TPE 0, CMA-ES 1; GP-BO with cold fits 5)",
-            ),
-        ),
+        "gp-bo",
     ],
 )
 def test_model_based_backends_learn_to_avoid_the_crash_region(name):
@@ -299,7 +292,11 @@ def test_search_space_maps_the_unit_cube_to_the_box():
     np.testing.assert_allclose(sp.to_physical(u), [[1, -2], [3, 2], [1.5, 0]])
     np.testing.assert_allclose(sp.to_unit(sp.to_physical(u)), u)
     assert sp.dim == 2
-    for bad in [dict(low=(1.0, 2.0), high=(1.0, 3.0)), dict(low=(0.0, 0.0), high=(1.0, np.inf)), dict(low=(0.0,), high=(1.0, 1.0))]:
+    for bad in [
+        dict(low=(1.0, 2.0), high=(1.0, 3.0)),
+        dict(low=(0.0, 0.0), high=(1.0, np.inf)),
+        dict(low=(0.0,), high=(1.0, 1.0)),
+    ]:
         with pytest.raises(ValueError):
             SearchSpace(names=("a", "b"), **bad)
 

@@ -58,9 +58,7 @@ def test_paper_simultaneous_is_the_papers_plan():
     np.testing.assert_array_equal(st.slots, np.arange(18))
 
 
-@pytest.mark.parametrize(
-    "scale, att, pos", [(0.05, 10, 5), (0.5, 100, 50), (2.0, 400, 200), (0.001, 5, 5), (0.013, 5, 5)]
-)
+@pytest.mark.parametrize("scale, att, pos", [(0.05, 10, 5), (0.5, 100, 50), (2.0, 400, 200), (0.001, 5, 5), (0.013, 5, 5)])
 def test_budget_scale(scale, att, pos):
     plan = get_plan("paper-staged")
     scaled = plan.with_budget_scale(scale)
@@ -126,11 +124,6 @@ def test_stage_refuses_bad_fields_by_name(kwargs, exc, pattern):
         Stage(**args)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="tuners/plans.py Stage.__post_init__: initial_points rows of the wrong length fail in "
-    "np.reshape ('cannot reshape array of size 2 into shape (3)') before the check that names the field",
-)
 def test_stage_names_initial_points_of_the_wrong_length():
     with pytest.raises(ValueError, match="'initial_points'"):
         Stage(name="s", env_id="UUVStep-roll", max_evaluations=5, initial_points=((1.0, 2.0),))
@@ -211,7 +204,14 @@ def _small_plan_objects() -> Plan:
                 cost_threshold=1.5,
                 initial_points=((1.0, 0.5, 1.0), (0.2, 0.1, 2.0)),
             ),
-            Stage(name="depth", env_id="UUVStep-z", env_kwargs={"duration_s": 5.0}, base_gains=manual, inherit=("att",), max_evaluations=6),
+            Stage(
+                name="depth",
+                env_id="UUVStep-z",
+                env_kwargs={"duration_s": 5.0},
+                base_gains=manual,
+                inherit=("att",),
+                max_evaluations=6,
+            ),
             Stage(
                 name="all",
                 env_id="UUVSquare",
@@ -296,12 +296,6 @@ def test_malformed_plan_files_name_the_bad_field(tmp_path, text, exc, pattern):
         assert str(path) in str(info.value)  # the message says which file
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="tuners/plans.py plan_from_dict: tuple(tuple(row) for row in st[key]) and tuple(st['base_gains']) "
-    "run outside the try that adds the file and field; a flat box/initial_points or a scalar base_gains "
-    "raises a bare \"TypeError: 'int' object is not iterable\"",
-)
 @pytest.mark.parametrize(
     "line, field",
     [("box = [0, 5, 0, 5, 0, 5]", "box"), ("initial_points = [1, 2, 3]", "initial_points"), ("base_gains = 5", "base_gains")],
@@ -313,11 +307,6 @@ def test_non_nested_arrays_name_the_field(tmp_path, line, field):
         load_plan(path)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="tuners/plans.py plan_from_dict: tuple('roll') splits a string inherit into letters; the error "
-    "then says \"inherits from 'r'\" instead of naming the 'inherit' field and its value",
-)
 def test_inherit_given_as_a_string_names_the_field(tmp_path):
     path = tmp_path / "bad.toml"
     path.write_text(_BASE + _SECOND + 'inherit = "roll"\n')

@@ -113,21 +113,6 @@ def _same_runs(a, b):
     assert [(c.cost, c.completion_time_s) for c in a.closing] == [(c.cost, c.completion_time_s) for c in b.closing]
 
 
-_BLAS_THREADS = (
-    "tuners/runner.py: single_thread_env() wraps only the ProcessPoolExecutor constructor, but the "
-    "executor spawns its workers later, in submit(), so they never see OMP/OPENBLAS_NUM_THREADS=1 and "
-    "run BLAS with all cores; tuners/loop.py: threadpool_limits(1) is entered before make_optimizer "
-    "imports the backend, so scipy's OpenBLAS (loaded by that import) is not limited in the first GP-BO "
-    "stage of a process. Multi-threaded and single-threaded BLAS round differently, so the GP-BO points "
-    "of those stages differ (here: from evaluation 6 of roll and pitch)"
-)
-
-
-# BLAS can only round differently with more than one thread
-_MULTI_BLAS = (os.cpu_count() or 1) > 1 and not any(os.environ.get(k) == "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"))
-
-
-@pytest.mark.xfail(_MULTI_BLAS, strict=True, reason=_BLAS_THREADS)
 def test_two_workers_give_the_same_gp_bo_result(staged, staged_2_workers):
     """About 10 s: the stages run in two spawned worker processes."""
     _same_runs(staged, staged_2_workers)
@@ -145,7 +130,6 @@ def test_two_workers_give_the_same_random_search_result():
             np.testing.assert_array_equal(full[loop_slice(att)], _stage(b, att).best_gains)
 
 
-@pytest.mark.xfail((os.cpu_count() or 1) > 1, strict=True, reason=_BLAS_THREADS)
 def test_first_gp_bo_stage_of_a_process_is_reproducible():
     """Two identical GP-BO stages in a fresh interpreter (no BLAS thread variables) agree bit for bit."""
     script = textwrap.dedent(

@@ -70,6 +70,12 @@ class GPBO:
         from uuv_envs._validation import check_choice
 
         check_choice(transform, "transform", "GPBO", ("none", "log"))
+        if isinstance(exploration_ratio, bool) or not isinstance(exploration_ratio, (int, float)) or not (
+            math.isfinite(exploration_ratio) and exploration_ratio >= 0
+        ):
+            raise ValueError(
+                f"The 'exploration_ratio' option of GPBO must be a finite float >= 0. Got {exploration_ratio!r} instead."
+            )
         for name, v, lo in (
             ("n_seed_points", n_seed_points, 1),
             ("active_set", active_set, 10),
@@ -140,11 +146,17 @@ class GPBO:
         idx = self._active()
         x = np.asarray(self._x)[idx]
         y = np.asarray(self._y)[idx]
+        # standardise; divide by the largest magnitude first so that costs near the float range
+        # (eTxIAE of long episodes) cannot overflow the variance
+        scale = float(np.max(np.abs(y)))
+        y = y / scale if scale > 0 else y
         mu, sd = float(y.mean()), float(y.std())
         sd = sd if sd > 0 and math.isfinite(sd) else 1.0
         ys = (y - mu) / sd
         if due:
-            self.hyper = fit_hyper(x, ys, init=self.hyper, seed=int(self.rng.integers(2**31)))
+            # warm start, plus a fresh start while the data are few and at every 4th refit after
+            fresh = n <= 60 or self.stats["refits"] % 4 == 0
+            self.hyper = fit_hyper(x, ys, init=self.hyper, fresh=fresh)
             self._refit_n = n
             self.stats["refits"] += 1
         h = self.hyper

@@ -154,8 +154,9 @@ def expected_improvement(mu: np.ndarray, sigma: np.ndarray, best: float) -> np.n
     """EI for minimisation: ``(best - mu) Phi(z) + sigma phi(z)``, ``z = (best - mu) / sigma``."""
     sigma = np.maximum(sigma, 1e-300)
     imp = best - mu
-    z = imp / sigma
-    return imp * ndtr(z) + sigma * _INV_SQRT_2PI * np.exp(-0.5 * z * z)
+    with np.errstate(over="ignore", under="ignore"):  # z -> +-inf at sigma ~ 0 is the right limit
+        z = imp / sigma
+        return imp * ndtr(z) + sigma * _INV_SQRT_2PI * np.exp(-0.5 * z * z)
 
 
 def expected_improvement_grad(mu: float, sigma: float, dmu: np.ndarray, dsigma: np.ndarray, best: float):
