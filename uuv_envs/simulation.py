@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -222,11 +223,23 @@ def check_dt(dt: float, task: Task, plant: PlantConfig) -> float:
     return dt
 
 
+_DEFAULT_PLANT = PlantConfig()
+
+
+@functools.lru_cache(maxsize=256)
+def _packed_task(task: Task, plant: PlantConfig, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The kernel's task vector and waypoints, cached (tasks and plants are frozen and hashable)."""
+    t, w = K.pack_task(task, plant, dt)
+    t.setflags(write=False)
+    w.setflags(write=False)
+    return t, w
+
+
 def _check_plant_task(plant: object, task: object, owner: str) -> PlantConfig:
     if not isinstance(task, (StepTask, SquareTask)):
         raise TypeError(f"The 'task' parameter of {owner} must be a StepTask or a SquareTask. Got {task!r} instead.")
     if plant is None:
-        return PlantConfig()
+        return _DEFAULT_PLANT
     if not isinstance(plant, PlantConfig):
         raise TypeError(f"The 'plant' parameter of {owner} must be a PlantConfig or None. Got {plant!r} instead.")
     return plant
@@ -299,7 +312,8 @@ def simulate(
     plant = _check_plant_task(plant, task, "simulate")
     g = _as_gains(gains)
     dt = check_dt(dt, task, plant)
-    packed_task, wps = K.pack_task(task, plant, dt)
+    packed_task, wps = _packed_task(task, plant, dt)
+    packed_plant = plant.packed
     n_thr = plant.thrusters.n_thrusters
     n_rec = int(round(task.duration_s / plant.control_period_s)) + 1 if record_trail else 0
     rec_t = np.zeros(n_rec)
@@ -309,7 +323,7 @@ def simulate(
     out = np.zeros(K.O_SIZE)
     switch = np.zeros(wps.shape[0])
     t0 = time.perf_counter()
-    K.run_episode(g, plant.packed, packed_task, wps, out, switch, rec_t, rec_ref, rec_meas, rec_thr)
+    K.run_episode(g, packed_plant, packed_task, wps, out, switch, rec_t, rec_ref, rec_meas, rec_thr)
     wall = time.perf_counter() - t0
     trail = None
     if record_trail:
@@ -351,13 +365,14 @@ def simulate_batch(
             f"Got {arr[r, c]!r} for {GAIN_LABELS[c]!r} in row {r} instead."
         )
     dt = check_dt(dt, task, plant)
-    packed_task, wps = K.pack_task(task, plant, dt)
+    packed_task, wps = _packed_task(task, plant, dt)
+    packed_plant = plant.packed
     m = arr.shape[0]
     out = np.zeros((m, K.O_SIZE))
     switch = np.zeros((m, wps.shape[0]))
     t0 = time.perf_counter()
     if m:
-        K.run_batch(np.ascontiguousarray(arr), plant.packed, packed_task, wps, out, switch)
+        K.run_batch(np.ascontiguousarray(arr), packed_plant, packed_task, wps, out, switch)
     wall = time.perf_counter() - t0
     step = isinstance(task, StepTask)
     crashed = out[:, K.O_CRASHED] != 0
