@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import multiprocessing as mp
-import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -11,29 +10,13 @@ from typing import Any
 
 from benchmarks.grid import RunSpec, run_one
 from benchmarks.store import RecordStore
+from tuners.runner import single_thread_env, worker_init
 
 __all__ = ["pending", "run_grid", "connect_scheduler"]
 
-_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
-
-
-def _single_thread() -> None:
-    """Worker initialiser: one thread for numba, BLAS and torch."""
-    for k in _THREAD_VARS:
-        os.environ[k] = "1"
-    import numba
-
-    numba.set_num_threads(1)
-    try:
-        import torch
-
-        torch.set_num_threads(1)
-    except ImportError:
-        pass
-
 
 def _run_in_worker(spec: RunSpec) -> dict[str, Any]:
-    _single_thread()
+    worker_init()
     return run_one(spec)
 
 
@@ -115,14 +98,12 @@ def run_grid(
             finish(run_one(s))
         return done
     ctx = mp.get_context("spawn")
-    saved = {k: os.environ.get(k) for k in _THREAD_VARS}
-    os.environ.update({k: "1" for k in _THREAD_VARS})
     queue = list(specs)
-    try:
+    with single_thread_env():  # the pool spawns its workers lazily: they inherit this
         while queue:
             # a worker that dies (os._exit, a segfault) breaks the pool: its runs are recorded
             # as failed and a fresh pool takes the rest of the queue
-            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_single_thread) as pool:
+            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=worker_init) as pool:
                 running: dict = {}
                 broken = False
                 while (queue and not broken) or running:
@@ -137,10 +118,4 @@ def run_grid(
                         except BrokenProcessPool as exc:
                             broken = True
                             finish(_crashed_record(s, exc))
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
     return done

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import NullFormatter, ScalarFormatter
 
 from benchmarks.store import RecordStore
 
@@ -136,6 +137,14 @@ def _plans(runs: list[dict[str, Any]]) -> list[str]:
 
 
 _LABEL = {STAGED: "staged", SIMULTANEOUS: "simultaneous"}
+
+
+def _plain_log_ticks(ax) -> None:
+    """Log axes labelled 1, 10, 100 rather than 10^0, 10^1, 10^2 (and no minor labels)."""
+    for axis in (ax.xaxis, ax.yaxis):
+        if axis.get_scale() == "log":
+            axis.set_major_formatter(ScalarFormatter())
+            axis.set_minor_formatter(NullFormatter())
 
 
 def _optimizers(runs: list[dict[str, Any]]) -> list[str]:
@@ -402,6 +411,7 @@ def curves_figure(runs: list[dict[str, Any]], plan: str, *, x: str = "evaluation
         ax.set_ylabel("best ln eTxIAE" if square else "best IAE")
         ax.set_title(stage)
         ax.grid(alpha=0.3)
+        _plain_log_ticks(ax)
         if i == 0:
             ax.legend(fontsize=7)
     fig.suptitle(f"{plan}: best so far (median, IQR over seeds) against {x}")
@@ -434,6 +444,7 @@ def ecdf_figure(runs: list[dict[str, Any]], plan: str) -> Figure | None:
         ax.set_ylabel("share of runs at threshold")
         ax.set_title(stage)
         ax.grid(alpha=0.3)
+        _plain_log_ticks(ax)
         if i == 0:
             ax.legend(fontsize=7)
     fig.suptitle(f"{plan}: evaluations to reach the paper's thresholds (ECDF over seeds)")

@@ -19,7 +19,7 @@ from tuners.results import ClosingEvaluation, PlanResult, StageResult
 from uuv_envs import MANUAL_GAINS, SquareTask, simulate
 from uuv_envs.gains import loop_slice
 
-__all__ = ["run_plan", "closing_evaluation", "assemble_gains", "single_thread_env"]
+__all__ = ["run_plan", "closing_evaluation", "assemble_gains", "single_thread_env", "worker_init"]
 
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
 
@@ -39,12 +39,14 @@ def single_thread_env():
                 os.environ[k] = v
 
 
-def _worker_init() -> None:
+def worker_init() -> None:
+    """Initialiser of a worker process: one thread for numba, BLAS and torch, for its whole life."""
     import numba
     from threadpoolctl import threadpool_limits
 
+    os.environ.update({k: "1" for k in _THREAD_VARS})
     numba.set_num_threads(1)
-    threadpool_limits(limits=1)  # for the whole life of the worker
+    threadpool_limits(limits=1)
     try:  # torch, if the RL extra is installed
         import torch
 
@@ -164,7 +166,7 @@ def run_plan(
                     import multiprocessing as mp
 
                     pool = closer(
-                        ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_worker_init)
+                        ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"), initializer=worker_init)
                     )
                 futures = [
                     pool.submit(
