@@ -19,6 +19,12 @@ from tests.benchmarks.helpers import REPO, load_records, outcome, quick_args, qu
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals and process groups")
 
 
+def _default_sigint() -> None:
+    # A test run started in the background of a non-interactive shell inherits SIGINT ignored,
+    # and Python then installs no KeyboardInterrupt handler: give the child the default back.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(cmd: list[str], tmp_path: Path, tag: str) -> subprocess.Popen:
     return subprocess.Popen(
         cmd,
@@ -26,6 +32,7 @@ def _start(cmd: list[str], tmp_path: Path, tag: str) -> subprocess.Popen:
         stdout=(tmp_path / f"{tag}.out").open("w"),
         stderr=(tmp_path / f"{tag}.err").open("w"),
         start_new_session=True,  # its own process group, so the test can tell its children apart
+        preexec_fn=_default_sigint,
     )
 
 

@@ -51,6 +51,13 @@ class GPBO:
     refit_growth : float
         Hyperparameters are refitted when the data grew by this fraction since the last fit
         (every iteration while fewer than 30 points).
+    noise_std_floor : float
+        Lower bound of the estimated noise std, as a fraction of the observations' std. MATLAB
+        bounds it too (``SigmaLowerBound``, value not documented). The plus rule compares the
+        latent std with the noise std, so this floor sets how often it explores: with 0.01
+        (fitrgp's documented default) the GP stayed on the 25-IAE plateau of the attitude stages
+        in 4 of 6 seeds, against none of the 6 recorded MATLAB attitude runs; 0.1 (the default)
+        finds the low-IAE region in 5 of 6, as MATLAB did.
     """
 
     def __init__(
@@ -66,6 +73,7 @@ class GPBO:
         n_candidates: int = 2000,
         n_polish: int = 3,
         refit_growth: float = 0.05,
+        noise_std_floor: float = 0.1,
     ) -> None:
         from uuv_envs._validation import check_choice
 
@@ -95,6 +103,13 @@ class GPBO:
         self.n_candidates = n_candidates
         self.n_polish = n_polish
         self.refit_growth = float(refit_growth)
+        if isinstance(noise_std_floor, bool) or not isinstance(noise_std_floor, (int, float)) or not (
+            0 < noise_std_floor < 1
+        ):
+            raise ValueError(
+                f"The 'noise_std_floor' option of GPBO must be a float in (0, 1). Got {noise_std_floor!r} instead."
+            )
+        self.noise_floor = float(noise_std_floor) ** 2  # variance, standardised units
         self._x: list[np.ndarray] = []
         self._y: list[float] = []
         self.hyper: Hyper | None = None
@@ -156,7 +171,7 @@ class GPBO:
         if due:
             # warm start, plus a fresh start while the data are few and at every 4th refit after
             fresh = n <= 60 or self.stats["refits"] % 4 == 0
-            self.hyper = fit_hyper(x, ys, init=self.hyper, fresh=fresh)
+            self.hyper = fit_hyper(x, ys, init=self.hyper, fresh=fresh, noise_floor=self.noise_floor)
             self._refit_n = n
             self.stats["refits"] += 1
         h = self.hyper
