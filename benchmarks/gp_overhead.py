@@ -6,7 +6,8 @@ the paper's box), then each proposes points one at a time; every proposal is eva
 told before the next. The time per iteration is everything but the simulation: for ``gp-bo``
 the hyperparameter refits (on their schedule), the posterior, the lowest-mean search, the EI
 maximisation and the plus rule; for GPSampler its ``ask`` (refit on all trials plus logEI
-optimisation). Prints medians (and means) and their ratio.
+optimisation; it needs torch, the ``rl`` extra, and uses greenlet, in the ``dev`` extra, for its
+parallel L-BFGS). Prints medians (and means) and their ratio.
 """
 
 from __future__ import annotations
