@@ -111,7 +111,6 @@ class RL:
         self._budget = int(context.budget)
         self._thread: threading.Thread | None = None
         self._error: BaseException | None = None
-        self._waiting = False
 
     def _learn(self) -> None:
         try:
@@ -133,12 +132,10 @@ class RL:
             if self._error is not None:
                 raise RuntimeError(f"stable-baselines3 stopped with an error: {self._error!r}") from self._error
             return np.zeros((0, self._space.dim))
-        self._waiting = True
         return np.clip(self._space.to_unit(action), 0.0, 1.0)[None, :]
 
     def tell(self, x: np.ndarray, cost: np.ndarray, log_cost: np.ndarray) -> None:
         value = float(log_cost[0] if self._log_reward else cost[0])
-        self._waiting = False
         self._proxy.tells.put(-value)
 
     def close(self) -> None:
