@@ -46,7 +46,7 @@ P_H = 26  # 3: W r_g + B r_b, N m
 P_GAMMA = 29
 P_FMAX = 30
 P_FMIN = 31
-# 32: spare (the thruster lag enters through the task's exact-decay weights, T_LAG)
+P_INV_TAU = 32
 P_CUR = 33  # 3: current, m/s
 P_CUR_NED = 36  # 1.0 if the current is fixed in NED
 P_CURDER_EXACT = 37
@@ -124,6 +124,7 @@ def pack_plant(cfg: PlantConfig) -> np.ndarray:
     p[P_GAMMA] = v.quaternion_gain
     p[P_FMAX] = th.max_thrust_n
     p[P_FMIN] = th.min_thrust_n
+    p[P_INV_TAU] = 1.0 / th.time_constant_s  # kept for users of the packed vector
     p[P_CUR : P_CUR + 3] = cfg.current_mps
     p[P_CUR_NED] = cfg.current_frame == "ned"
     p[P_CURDER_EXACT] = cfg.current_derivative == "exact"
