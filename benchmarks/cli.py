@@ -93,7 +93,7 @@ def _check(args: argparse.Namespace, parser: argparse.ArgumentParser):
             parser.error(f"--options must be a JSON object of optimizer -> options. Got {args.options!r} ({exc.msg}).")
         if not isinstance(options, dict) or not all(isinstance(v, dict) for v in options.values()):
             parser.error(f"--options must be a JSON object of optimizer -> options. Got {args.options!r} instead.")
-        from uuv_envs._validation import did_you_mean
+        from uuv_envs.validation import did_you_mean
 
         for name, opts in options.items():
             if name not in optimizers:

@@ -13,7 +13,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from uuv_envs._validation import did_you_mean
+from uuv_envs.validation import did_you_mean
 
 __all__ = [
     "Optimizer",

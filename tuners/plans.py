@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from uuv_envs._validation import did_you_mean
+from uuv_envs.validation import did_you_mean
 from uuv_envs.envs import ENV_IDS
 from uuv_envs.gains import DOFS, loop_slice, search_box
 

@@ -48,7 +48,7 @@ MANUAL_GAINS.setflags(write=False)
 
 def dof_index(dof: str) -> int:
     """Index 0..5 of a DOF name ('x', 'y', 'z', 'roll', 'pitch', 'yaw')."""
-    from uuv_envs._validation import check_choice
+    from uuv_envs.validation import check_choice
 
     return DOFS.index(check_choice(dof, "dof", "uuv_envs", DOFS))
 

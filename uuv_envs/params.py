@@ -23,7 +23,7 @@ from typing import Literal
 
 import numpy as np
 
-from uuv_envs._validation import check_choice, check_real, check_vector
+from uuv_envs.validation import check_choice, check_real, check_vector
 
 __all__ = ["VehicleParams", "ThrusterParams", "PlantConfig"]
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uuv_envs import _kernel as K
-from uuv_envs._validation import check_real
+from uuv_envs.validation import check_real
 from uuv_envs.gains import GAIN_LABELS, N_GAINS
 from uuv_envs.params import PlantConfig
 from uuv_envs.tasks import SquareTask, StepTask, Task
@@ -246,7 +246,7 @@ def _check_plant_task(plant: object, task: object, owner: str) -> PlantConfig:
 
 
 def _as_gains(gains: object) -> np.ndarray:
-    from uuv_envs._validation import as_gain_array
+    from uuv_envs.validation import as_gain_array
 
     return as_gain_array(gains, GAIN_LABELS, "simulate", name="gains")
 

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uuv_envs._validation import check_choice, check_real, check_vector
+from uuv_envs.validation import check_choice, check_real, check_vector
 from uuv_envs.gains import DOFS
 
 __all__ = ["StepTask", "SquareTask", "Task", "PAPER_WAYPOINTS", "STEP_AMPLITUDES"]

@@ -44,11 +44,11 @@ def test_simulate_rejects_non_finite_gains_by_label(value, index):
     assert f"index {index}" in str(exc.value) and "finite" in str(exc.value)
 
 
-def test_simulate_rejects_non_numeric_gains():
-    with pytest.raises(ValueError, match="'gains'"):
-        simulate(["a"] * 18, YAW)
-    with pytest.raises(ValueError, match="'gains'"):
-        simulate(None, YAW)
+@pytest.mark.parametrize("gains", [["a"] * 18, None, ["1.0"] * 18, [True] * 18, "1" * 18, [object()] * 18])
+def test_simulate_rejects_non_numeric_gains_with_a_type_error(gains):
+    # numpy would convert numeric strings and booleans silently; a gain is a real number
+    with pytest.raises(TypeError, match="'gains'"):
+        simulate(gains, YAW)
 
 
 def test_simulate_batch_rejects_bad_gains():
@@ -212,7 +212,16 @@ def test_thruster_fields():
 
 
 # ------------------------------------------------------------------ environments
-@pytest.mark.parametrize("bad", [np.zeros(2), np.zeros(4), np.zeros((1, 3)), "abc"])
+@pytest.mark.parametrize("bad", ["abc", ["1", "2", "3"], [True, False, True], None])
+def test_step_env_action_of_wrong_type_is_a_type_error(bad):
+    env = gym.make("UUVStep-yaw")
+    env.reset(seed=0)
+    with pytest.raises(TypeError, match="kp_yaw, ki_yaw, kd_yaw") as exc:
+        env.step(bad)
+    assert "UUVStep-yaw" in str(exc.value)
+
+
+@pytest.mark.parametrize("bad", [np.zeros(2), np.zeros(4), np.zeros((1, 3))])
 def test_step_env_action_shape(bad):
     env = gym.make("UUVStep-yaw")
     env.reset(seed=0)

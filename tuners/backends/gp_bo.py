@@ -75,7 +75,7 @@ class GPBO:
         refit_growth: float = 0.05,
         noise_std_floor: float = 0.1,
     ) -> None:
-        from uuv_envs._validation import check_choice
+        from uuv_envs.validation import check_choice
 
         check_choice(transform, "transform", "GPBO", ("none", "log"))
         if isinstance(exploration_ratio, bool) or not isinstance(exploration_ratio, (int, float)) or not (

@@ -76,7 +76,7 @@ class RL:
     def __init__(
         self, *, context, seed: int, algorithm: str = "td3", reward: str = "log", **algorithm_options: Any
     ) -> None:
-        from uuv_envs._validation import check_choice
+        from uuv_envs.validation import check_choice
 
         check_choice(algorithm, "algorithm", "RL", ALGORITHMS)
         check_choice(reward, "reward", "RL", ("log", "env"))

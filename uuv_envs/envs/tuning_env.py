@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from uuv_envs._validation import as_gain_array, check_choice, check_vector
+from uuv_envs.validation import as_gain_array, check_choice, check_vector
 from uuv_envs.gains import DOFS, TERMS, loop_slice, search_box
 from uuv_envs.params import PlantConfig
 from uuv_envs.simulation import DEFAULT_DT, Episode, check_dt, simulate

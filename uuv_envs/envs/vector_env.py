@@ -8,7 +8,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from uuv_envs._validation import as_gain_array
+from uuv_envs.validation import as_gain_array
 from uuv_envs.envs.tuning_env import GainTuningEnv, UUVSquareEnv, UUVStepEnv
 from uuv_envs.simulation import simulate_batch
 

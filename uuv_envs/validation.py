@@ -1,4 +1,4 @@
-"""Argument checks that raise errors in the scikit-learn form.
+"""Public argument checks that raise errors in the scikit-learn form (used by uuv_envs, tuners and benchmarks).
 
 "The 'kp' parameter of PIDGains must be a float in the range [0, inf). Got -1.0 instead."
 """
@@ -12,7 +12,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-__all__ = ["check_real", "check_vector", "check_choice", "did_you_mean", "as_gain_array"]
+__all__ = ["check_real", "check_int", "check_bool", "check_vector", "check_choice", "did_you_mean", "as_gain_array"]
 
 
 def _range_text(low: float | None, high: float | None, low_open: bool) -> str:
@@ -47,6 +47,28 @@ def check_real(
             f"The {name!r} parameter of {owner} must be {kind} {_range_text(low, high, low_open)}. Got {value!r} instead."
         )
     return v
+
+
+def check_int(value: object, name: str, owner: str, *, low: int | None = None, high: int | None = None) -> int:
+    """Check that ``value`` is an integer (not a bool, not a float, not a string) in ``[low, high]``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"The {name!r} parameter of {owner} must be an int. Got {value!r} instead.")
+    v = int(value)
+    if (low is not None and v < low) or (high is not None and v > high):
+        lo = "-inf" if low is None else str(low)
+        hi = "inf" if high is None else str(high)
+        raise ValueError(
+            f"The {name!r} parameter of {owner} must be an int in the range [{lo}, {hi}{')' if high is None else ']'}. "
+            f"Got {value!r} instead."
+        )
+    return v
+
+
+def check_bool(value: object, name: str, owner: str) -> bool:
+    """Check that ``value`` is a bool (``numpy.bool_`` included)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"The {name!r} parameter of {owner} must be a bool. Got {value!r} instead.")
+    return bool(value)
 
 
 def check_vector(
@@ -103,25 +125,35 @@ def check_choice(value: object, name: str, owner: str, choices: Sequence[str]) -
 def as_gain_array(value: object, labels: Sequence[str], owner: str, name: str = "action") -> np.ndarray:
     """Convert ``value`` to a float64 gain vector of ``len(labels)`` finite entries.
 
+    Only real numbers are gains: strings (``"1.0"``), booleans and objects raise ``TypeError``
+    rather than being converted as numpy would.
+
     Raises
     ------
+    TypeError
+        If ``value`` is not an array-like of real numbers.
     ValueError
         If the shape is wrong or any entry is NaN or infinite; the message names the offending
         entry by its label (for example ``'ki_yaw'``).
     """
     n = len(labels)
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(
-            f"The {name!r} of {owner} must be an array of shape ({n},) of finite gains "
-            f"[{', '.join(labels)}]. Got {value!r} instead."
-        ) from None
+    expected = f"an array of shape ({n},) of finite real gains [{', '.join(labels)}]"
+    if isinstance(value, np.ndarray) and value.dtype.kind in "iuf":
+        arr = value.astype(np.float64, copy=True)
+    else:
+        if isinstance(value, (str, bytes)):
+            raise TypeError(f"The {name!r} of {owner} must be {expected}. Got {value!r} instead.")
+        try:
+            raw = np.asarray(value)
+        except (TypeError, ValueError):
+            raise TypeError(f"The {name!r} of {owner} must be {expected}. Got {value!r} instead.") from None
+        if raw.dtype.kind not in "iuf":
+            raise TypeError(
+                f"The {name!r} of {owner} must be {expected}. Got {value!r} (elements of dtype {raw.dtype}) instead."
+            )
+        arr = raw.astype(np.float64)
     if arr.shape != (n,):
-        raise ValueError(
-            f"The {name!r} of {owner} must be an array of shape ({n},) of finite gains "
-            f"[{', '.join(labels)}]. Got an array of shape {arr.shape} instead."
-        )
+        raise ValueError(f"The {name!r} of {owner} must be {expected}. Got an array of shape {arr.shape} instead.")
     bad = ~np.isfinite(arr)
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
