@@ -46,5 +46,5 @@ SIMULINK_S_PER_EVAL = MappingProxyType({"step": 49.0, "square": 230.0})
 
 #: Threshold hits of the recorded MATLAB bayesopt runs that the paper reports (SPEC 6.1, 6.2):
 #: (runs that reached the threshold, runs) for the attitude stages, the position stages and
-#: the square path (the four paper-reported 6e21 runs, excluding the relaxed ``_Rlx`` reruns).
+#: the square path (the four ``_STP_6e21_Imax1000_<run>`` runs); the relaxed ``_Rlx`` reruns excluded.
 MATLAB_HITS = MappingProxyType({"attitude": (6, 12), "position": (4, 12), "square": (1, 4)})
