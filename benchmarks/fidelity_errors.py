@@ -14,6 +14,7 @@ import json
 import math
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 
 from uuv_envs import DOFS, MANUAL_GAINS, SquareTask, StepTask, simulate, simulate_batch
@@ -73,15 +74,12 @@ def main(argv: list[str] | None = None) -> None:
     _describe("square, unfinished, |ln eTxIAE - ln recorded|", err[nc])
     print(f"square, unfinished: share within 1e-3 {np.mean(err[nc] <= 1e-3):.4f}; crashed {int(b.crashed.sum())}")
     for i in np.flatnonzero(b.completed):
-        print(f"square, completed #{i}: |dln| {err[i]:.6e}, completion {b.completion_time_s[i]:.6f} s, recorded cost {rec[i]:.6e}")
+        t = b.completion_time_s[i]
+        print(f"square, completed #{i}: |dln| {err[i]:.6e}, completion {t:.6f} s, recorded cost {rec[i]:.6e}")
 
     ep = simulate(MANUAL_GAINS, SquareTask(max_duration_s=300.0))
     print(f"manual gains, square 300 s: completion {ep.completion_time_s:.6f} s, eTxIAE {ep.cost:.6e}, ln {ep.log_cost:.6f}")
     for dof in DOFS:
-        import gymnasium as gym
-
-        import uuv_envs  # noqa: F401  (registers the ids)
-
         env = gym.make(f"UUVStep-{dof}")
         env.reset(seed=0)
         k = 3 * DOFS.index(dof)
