@@ -20,7 +20,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 import uuv_envs  # noqa: F401  (registers the environments)
-from tuners.optimizer import Optimizer, check_optimizer_name, load_factory
+from tuners.optimizer import Optimizer, check_optimizer_name, load_factory, validate_options
 from tuners.plans import Stage
 from tuners.results import Evaluation, StageResult
 from tuners.space import SearchSpace
@@ -89,7 +89,8 @@ class StageContext:
     @property
     def log_reward(self) -> bool:
         """True if the environment's reward is ``-log_cost`` (square) rather than ``-cost``."""
-        return bool(self.env._log_reward)
+        # probed through the env's public reward_of (cost 2, log cost 1): -1 means -log_cost
+        return self.env.reward_of(2.0, 1.0) == -1.0
 
     def evaluate(self, gains: np.ndarray) -> EpisodeBatch:
         """Simulate tuned gains of shape (k, d) (physical units) in one batched call."""
@@ -145,13 +146,19 @@ def run_stage(
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"The 'seed' parameter of run_stage must be an int >= 0. Got {seed!r} instead.")
     t_start = time.perf_counter()
+    # the backend (and the libraries it loads) is imported before the environment is built and
+    # before the thread limit below, so that the limit covers its libraries too
+    factory = load_factory(name)
+    options = dict(options or {})
+    validate_options(factory, options, name)
+    t_load = time.perf_counter() - t_start
     ctx = StageContext.build(stage, inherited)
     threshold = stage.cost_threshold
     budget = stage.max_evaluations
     sseed = stage_seed(seed, stage.name)
     evals: list[Evaluation] = []
     best = math.inf
-    opt_time = 0.0
+    opt_time = t_load
     sim_time = 0.0
     stop_reason = "budget"
     bar = None
@@ -200,12 +207,10 @@ def run_stage(
             bar.set_postfix(best=f"{best:.4g}", refresh=False)
         return hit
 
-    # one BLAS thread: small matrices, and results that do not depend on the thread count. The
-    # backend (and the libraries it loads) is imported first so that the limit covers them.
+    # one BLAS thread: small matrices, and results that do not depend on the thread count
     t0 = time.perf_counter()
-    factory = load_factory(name)
     with threadpool_limits(limits=1):
-        opt = factory(context=ctx, seed=sseed, **dict(options or {}))
+        opt = factory(context=ctx, seed=sseed, **options)
         opt_time += time.perf_counter() - t0
         try:
             hit = False

@@ -110,3 +110,27 @@ def short_step(dof: str = "roll", **kw) -> Stage:
 def backend(request) -> str:
     need_backend(request.param)
     return request.param
+
+
+def within(seconds: float, fn, *args, **kwargs):
+    """``fn(*args, **kwargs)`` in a daemon thread; the test fails if it takes over ``seconds``.
+
+    For code that could hang (library threads, samplers): a hang fails the test instead of the
+    whole suite. The thread is left behind in that case (it is a daemon).
+    """
+    out: dict = {}
+
+    def target():
+        try:
+            out["value"] = fn(*args, **kwargs)
+        except BaseException as exc:  # re-raised in the test's thread
+            out["error"] = exc
+
+    t = threading.Thread(target=target, name="test-within", daemon=True)
+    t.start()
+    t.join(seconds)
+    if t.is_alive():
+        pytest.fail(f"{getattr(fn, '__name__', fn)} did not finish within {seconds} s")
+    if "error" in out:
+        raise out["error"]
+    return out["value"]

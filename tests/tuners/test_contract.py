@@ -249,7 +249,7 @@ def test_unknown_backend_is_refused_with_a_suggestion():
 
 
 @pytest.mark.parametrize("name", BACKENDS)
-def test_unknown_backend_option_is_refused_by_name(name):
+def test_unknown_backend_option_is_refused_by_name_with_the_valid_ones(name):
     need_backend(name)
-    with pytest.raises(TypeError, match="no_such_option"):
+    with pytest.raises(ValueError, match=r"'no_such_option' is not an option of .*its options are"):
         tuners.make_optimizer(name, context=synthetic_context(), seed=0, no_such_option=1)

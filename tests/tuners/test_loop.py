@@ -37,7 +37,7 @@ def test_numpy_integer_seed_is_accepted():
 def test_bad_backend_option_is_reported():
     with pytest.raises(ValueError, match="'transform'"):
         run_stage(short_step(), "gp-bo", options={"transform": "cube-root"})
-    with pytest.raises(TypeError, match="'population'"):
+    with pytest.raises(ValueError, match="'population'.*Did you mean 'population_size'"):
         run_stage(short_step(), "cmaes", options={"population": 4})
 
 

@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
+
+from uuv_envs.validation import check_int, check_real
 
 __all__ = ["CMAES"]
 
@@ -21,17 +26,38 @@ class CMAES:
     ----------
     context : OptimizerContext
     seed : int
-    sigma0 : float
-        Initial step size in the unit cube.
-    population_size : int or None
-        None for the default.
+    **options
+        See :class:`CMAES.Options` (``sigma0``, ``population_size``).
     """
 
-    def __init__(self, *, context, seed: int, sigma0: float = 1.0 / 6.0, population_size: int | None = None) -> None:
+    @dataclass(frozen=True, kw_only=True)
+    class Options:
+        """Options of :class:`CMAES`.
+
+        Parameters
+        ----------
+        sigma0 : float
+            Initial step size in the unit cube, in (0, 1]; 1/6 by default.
+        population_size : int or None
+            Points per generation, >= 2; None for 4 + floor(3 ln d).
+        """
+
+        sigma0: float = 1.0 / 6.0
+        population_size: int | None = None
+
+        def __post_init__(self) -> None:
+            object.__setattr__(self, "sigma0", check_real(self.sigma0, "sigma0", "CMAES", low=0.0, low_open=True, high=1.0))
+            if self.population_size is not None:
+                object.__setattr__(
+                    self, "population_size", check_int(self.population_size, "population_size", "CMAES", low=2)
+                )
+
+    def __init__(self, *, context, seed: int, **options: Any) -> None:
+        self.options = self.Options(**options)
         self._dim = int(context.dim)
         self._rng = np.random.default_rng(seed)
-        self._sigma0 = float(sigma0)
-        self._popsize = population_size
+        self._sigma0 = self.options.sigma0
+        self._popsize = self.options.population_size
         self.restarts = 0
         self._new(np.full(self._dim, 0.5))
         self._asked: list[np.ndarray] = []

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 
 __all__ = ["RandomSearch"]
@@ -18,7 +21,12 @@ class RandomSearch:
         Seed of the generator.
     """
 
-    def __init__(self, *, context, seed: int) -> None:
+    @dataclass(frozen=True, kw_only=True)
+    class Options:
+        """Random search has no options."""
+
+    def __init__(self, *, context, seed: int, **options: Any) -> None:
+        self.options = self.Options(**options)
         self._dim = int(context.dim)
         self._rng = np.random.default_rng(seed)
 

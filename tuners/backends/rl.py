@@ -14,13 +14,18 @@ Needs the ``rl`` extra (stable-baselines3 and torch).
 
 from __future__ import annotations
 
+import inspect
 import queue
 import threading
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+
+from uuv_envs.validation import check_choice, did_you_mean
 
 __all__ = ["RL", "ALGORITHMS"]
 
@@ -54,6 +59,21 @@ class _AskTellEnv(gym.Env):
         return self._obs.copy(), float(reward), True, False, {}
 
 
+def _algorithm_class(algorithm: str):
+    try:
+        import stable_baselines3 as sb3
+    except ImportError as exc:  # pragma: no cover - depends on the extra
+        raise ImportError(
+            "The 'rl' optimizer needs stable-baselines3 and torch: pip install 'uuv-tune[rl]' "
+            "(install torch's CPU build first, see the README)."
+        ) from exc
+    return {"td3": sb3.TD3, "sac": sb3.SAC, "ddpg": sb3.DDPG, "ppo": sb3.PPO}[algorithm]
+
+
+#: Keyword arguments of the SB3 constructors that the backend sets itself.
+_RESERVED = ("policy", "env", "seed", "device", "verbose")
+
+
 class RL:
     """A stable-baselines3 agent as a (sequential) optimiser.
 
@@ -61,40 +81,66 @@ class RL:
     ----------
     context : OptimizerContext
     seed : int
-    algorithm : {"td3", "sac", "ddpg", "ppo"}
-        TD3 by default.
-    reward : {"log", "env"}
-        ``"log"`` (default): the reward is ``-log_cost`` on every stage, which keeps the critic's
-        targets on one scale (step IAEs span 2 to 1500); ``"env"``: the environment's own reward
-        (``-cost`` for steps, ``-log_cost`` for the square).
-    **algorithm_options
-        Passed to the SB3 constructor (defaults suited to budgets of 100-1000 evaluations:
-        ``gamma=0``; off-policy ``learning_starts=10`` and Gaussian action noise of std 0.2 for
-        TD3/DDPG; PPO ``n_steps=16, batch_size=16``).
+    **options
+        See :class:`RL.Options` (``algorithm``, ``reward``, ``algorithm_options``).
     """
 
-    def __init__(
-        self, *, context, seed: int, algorithm: str = "td3", reward: str = "log", **algorithm_options: Any
-    ) -> None:
-        from uuv_envs.validation import check_choice
+    @dataclass(frozen=True, kw_only=True)
+    class Options:
+        """Options of :class:`RL`.
 
-        check_choice(algorithm, "algorithm", "RL", ALGORITHMS)
-        check_choice(reward, "reward", "RL", ("log", "env"))
-        try:
-            import stable_baselines3 as sb3
-            import torch
-        except ImportError as exc:  # pragma: no cover - depends on the extra
-            raise ImportError(
-                "The 'rl' optimizer needs stable-baselines3 and torch: pip install 'uuv-tune[rl]' "
-                "(install torch==2.13.0 first on this machine for the CPU build)."
-            ) from exc
+        Parameters
+        ----------
+        algorithm : {"td3", "sac", "ddpg", "ppo"}
+            TD3 by default.
+        reward : {"log", "env"}
+            ``"log"`` (default): the reward is ``-log_cost`` on every stage, which keeps the
+            critic's targets on one scale (step IAEs span 2 to 1500); ``"env"``: the environment's
+            own reward (``-cost`` for steps, ``-log_cost`` for the square).
+        algorithm_options : mapping
+            Keyword arguments of the SB3 constructor, checked against its signature (not
+            ``policy``, ``env``, ``seed``, ``device``, ``verbose``). Defaults suited to budgets of
+            100-1000 evaluations: ``gamma=0``; off-policy ``learning_starts=10`` and Gaussian
+            action noise of std 0.2 for TD3/DDPG; PPO ``n_steps=16, batch_size=16``.
+        """
+
+        algorithm: str = "td3"
+        reward: str = "log"
+        algorithm_options: Mapping[str, Any] = field(default_factory=dict)
+
+        def __post_init__(self) -> None:
+            check_choice(self.algorithm, "algorithm", "RL", ALGORITHMS)
+            check_choice(self.reward, "reward", "RL", ("log", "env"))
+            if not isinstance(self.algorithm_options, Mapping):
+                raise TypeError(
+                    f"The 'algorithm_options' parameter of RL must be a mapping of keyword arguments. "
+                    f"Got {self.algorithm_options!r} instead."
+                )
+            opts = dict(self.algorithm_options)
+            object.__setattr__(self, "algorithm_options", opts)
+            if not opts:
+                return
+            params = [n for n in inspect.signature(_algorithm_class(self.algorithm)).parameters if n not in _RESERVED]
+            for key in opts:
+                if key not in params:
+                    name = _algorithm_class(self.algorithm).__name__
+                    raise ValueError(
+                        f"{key!r} is not an accepted keyword of stable_baselines3.{name} (RL, algorithm "
+                        f"{self.algorithm!r}); its keywords are {', '.join(map(repr, params))}." + did_you_mean(key, params)
+                    )
+
+    def __init__(self, *, context, seed: int, **options: Any) -> None:
+        self.options = self.Options(**options)
+        algorithm = self.options.algorithm
+        cls = _algorithm_class(algorithm)
+        import torch
         from gymnasium.wrappers import RescaleAction
         from stable_baselines3.common.noise import NormalActionNoise
 
         torch.set_num_threads(1)
         space = context.space
         self._space = space
-        self._log_reward = reward == "log" or bool(context.log_reward)
+        self._log_reward = self.options.reward == "log" or bool(context.log_reward)
         self._proxy = _AskTellEnv(context.observation, np.asarray(space.low), np.asarray(space.high))
         d = space.dim
         env = RescaleAction(self._proxy, min_action=np.full(d, -1.0, np.float32), max_action=np.full(d, 1.0, np.float32))
@@ -105,8 +151,7 @@ class RL:
             kw["action_noise"] = NormalActionNoise(np.zeros(d), np.full(d, 0.2))
         if algorithm == "ppo":
             kw.update(n_steps=16, batch_size=16)
-        kw.update(algorithm_options)
-        cls = {"td3": sb3.TD3, "sac": sb3.SAC, "ddpg": sb3.DDPG, "ppo": sb3.PPO}[algorithm]
+        kw.update(self.options.algorithm_options)
         self.model = cls("MlpPolicy", env, **kw)
         self._budget = int(context.budget)
         self._thread: threading.Thread | None = None
