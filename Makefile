@@ -1,37 +1,57 @@
 # Quick start: `make run` (the main job) and `make test` (the test suite).
-# Each sets up its own virtual environment in .venv on first use.
+# Each sets up the virtual environment .venv on first use: `make run` installs the core
+# dependencies only (no torch, stable-baselines3 or Dask); `make test` adds torch's CPU build and
+# every extra the tests cover, and fails (not skips) a test whose optional dependency is missing.
 PYTHON ?= python3
 VENV ?= .venv
 PY := $(VENV)/bin/python
-STAMP := $(VENV)/.installed
+PIP := $(PY) -m pip
+TORCH := torch==2.13.0
+# PyTorch's own CPU wheel index (pytorch.org's install page): on Linux, PyPI's torch is the CUDA
+# build with about 20 nvidia packages (GBs).
+TORCH_CPU_INDEX ?= https://download.pytorch.org/whl/cpu
+EXTRAS := dev,rl,dask,dfo,botorch,analysis
+CORE_STAMP := $(VENV)/.installed-core
+TEST_STAMP := $(VENV)/.installed-test
 
 .PHONY: run test bench lint clean
 
-$(STAMP): pyproject.toml
+$(PY):
 	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
-	# the CPU build of torch on this machine's disk; a plain `torch` would fetch CUDA (GBs)
-	$(PY) -m pip install --quiet torch==2.13.0 || echo "torch==2.13.0 unavailable: the RL parts will be skipped"
-	# the rl extra only on top of that torch (never let stable-baselines3 pull a CUDA build)
-	if $(PY) -c "import torch" 2>/dev/null; then \
-		$(PY) -m pip install --quiet -e '.[dev,rl,dask]'; \
-	else \
-		$(PY) -m pip install --quiet -e '.[dev,dask]'; \
-	fi
-	touch $(STAMP)
+	$(PIP) install --quiet --upgrade pip
 
-run: $(STAMP)
+$(CORE_STAMP): pyproject.toml | $(PY)
+	$(PIP) install --quiet -e .
+	touch $@
+
+# torch first, from where pip's own configuration resolves it if that is a +cpu wheel (on this
+# project's machines, a wheel on disk), else from PyTorch's CPU index; then the extras, with torch
+# held at that build (a dependency can never swap in PyPI's CUDA build).
+$(TEST_STAMP): $(CORE_STAMP)
+	if $(PIP) install --quiet --dry-run --ignore-installed --no-deps --report - '$(TORCH)' 2>/dev/null \
+		| $(PY) -c "import json, sys; sys.exit(not any('+cpu' in i['metadata']['version'] for i in json.load(sys.stdin)['install']))"; \
+	then \
+		$(PIP) install --quiet '$(TORCH)'; \
+	else \
+		echo "torch: no +cpu build where pip looks; using $(TORCH_CPU_INDEX)"; \
+		$(PIP) install --quiet '$(TORCH)' --index-url $(TORCH_CPU_INDEX); \
+	fi
+	echo '$(TORCH)' > $(VENV)/torch-constraint.txt
+	$(PIP) install --quiet -c $(VENV)/torch-constraint.txt -e '.[$(EXTRAS)]'
+	touch $@
+
+run: $(CORE_STAMP)
 	$(VENV)/bin/uuv-tune --plan paper-staged --optimizer gp-bo --seed 0 --out runs/
 
-test: $(STAMP)
-	$(PY) -m pytest -q
+test: $(TEST_STAMP)
+	UUV_REQUIRE_EXTRAS=1 $(PY) -m pytest -q
 
-bench: $(STAMP)
+bench: $(TEST_STAMP)
 	$(PY) -m benchmarks.kernel_speed
 	$(PY) -m benchmarks.gp_overhead
 	$(PY) -m benchmarks.plan_time
 
-lint: $(STAMP)
+lint: $(TEST_STAMP)
 	$(VENV)/bin/ruff check .
 
 clean:
