@@ -1,32 +1,48 @@
 """``uuv-bench``: compare optimisers x plans x seeds, resumably, and write the report.
 
-``uuv-bench --optimizers gp-bo,tpe,cmaes,random,rl --plans paper-staged,paper-simultaneous
---seeds 10 --workers 2 --out results/`` runs the grid (finished runs are skipped on a rerun),
-then writes ``results/summary.md``, CSV files and figures. ``uuv-bench report results/``
-regenerates the report from the records alone. ``--quick`` runs small budgets and 2 seeds.
+``uuv-bench --optimizers default --plans paper-staged,paper-simultaneous --seeds 10 --workers 2
+--out results/`` runs the grid (finished runs are skipped on a rerun), then writes
+``results/summary.md``, CSV files and figures. ``uuv-bench report results/`` regenerates the
+report from the records alone. ``--quick`` runs small budgets and 2 seeds.
+
+Exit status: 0 when every run of the grid has a successful record, 1 when any run failed
+(their tracebacks are in the ``traceback`` field of their record files), 2 for bad input,
+130 when interrupted (SIGINT or SIGTERM; the message gives the command that resumes).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
+import shlex
+import signal
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 __all__ = ["main"]
 
-DEFAULT_OPTIMIZERS = "gp-bo,tpe,cmaes,random,rl"
-DEFAULT_PLANS = "paper-staged,paper-simultaneous"
+EXIT_FAILED_RUNS = 1
+EXIT_INTERRUPTED = 130
+
+
+def _defaults() -> tuple[str, str]:
+    from benchmarks.grid import DEFAULT_OPTIMIZERS, DEFAULT_PLANS
+
+    return ",".join(DEFAULT_OPTIMIZERS), ",".join(DEFAULT_PLANS)
 
 
 def _parse_run(argv: Sequence[str]) -> argparse.Namespace:
+    opts, plans = _defaults()
     p = argparse.ArgumentParser(prog="uuv-bench", description=__doc__.splitlines()[0])
-    p.add_argument("--optimizers", default=DEFAULT_OPTIMIZERS, help=f"comma-separated (default {DEFAULT_OPTIMIZERS}); "
-                   "'module:attribute' names a user factory")
-    p.add_argument("--plans", default=DEFAULT_PLANS, help=f"comma-separated (default {DEFAULT_PLANS}); or .toml paths")
+    p.add_argument("--optimizers", default="default",
+                   help=f"comma-separated names the tuners registry accepts (e.g. tpe, optuna:GPSampler, "
+                   f"nevergrad:OnePlusOne, scipy:<method>), 'module:attribute' of a user factory, or the groups "
+                   f"'default' ({opts}) and 'all' (every registered name that loads); default: default")
+    p.add_argument("--plans", default=plans, help=f"comma-separated (default {plans}); or .toml paths")
     p.add_argument("--seeds", type=int, default=None, help="seeds 0..n-1 (default 10; 2 with --quick)")
     p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT (needs the 'dask' extra)")
@@ -35,8 +51,46 @@ def _parse_run(argv: Sequence[str]) -> argparse.Namespace:
     p.add_argument("--budget-scale", type=float, default=None, help="multiply every stage budget (default 1)")
     p.add_argument("--options", default=None, help="JSON object: optimizer name -> its options")
     p.add_argument("--no-retry-failed", action="store_true", help="do not rerun runs recorded as failed")
+    p.add_argument("--rerun-stale", action="store_true",
+                   help="rerun runs whose records were made by other code (another source hash); their old "
+                   "records are moved into records/stale/. Without it they are reused, with a warning")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p.parse_args(argv), p
+
+
+def _check_optimizers(names: list[str], parser: argparse.ArgumentParser) -> list[str]:
+    """Expand the groups and check that every optimiser can be built; returns the names to run."""
+    import importlib
+
+    from benchmarks.grid import expand_optimizers
+    from tuners.optimizer import check_optimizer_name, load_factory
+
+    out = []
+    for o in expand_optimizers(names):
+        from_all = "all" in names and o not in names
+        try:
+            check_optimizer_name(o)
+        except ValueError as exc:
+            if ":" not in o:
+                parser.error(str(exc))
+            mod, _, attr = o.partition(":")
+            try:  # a user factory: it must import
+                getattr(importlib.import_module(mod), attr)
+            except (ImportError, AttributeError, ValueError) as imp:
+                parser.error(f"--optimizers entry {o!r} is neither a registered optimizer ({exc}) "
+                             f"nor an importable 'module:attribute' factory ({type(imp).__name__}: {imp}).")
+            out.append(o)
+            continue
+        try:
+            load_factory(o)
+        except (ImportError, AttributeError, ValueError) as exc:
+            if from_all:
+                print(f"uuv-bench: 'all' leaves out {o!r}: it cannot be loaded ({type(exc).__name__}: {exc}).",
+                      file=sys.stderr)
+                continue
+            parser.error(f"--optimizers entry {o!r} cannot be loaded ({type(exc).__name__}: {exc}).")
+        out.append(o)
+    return out
 
 
 def _check(args: argparse.Namespace, parser: argparse.ArgumentParser):
@@ -46,7 +100,6 @@ def _check(args: argparse.Namespace, parser: argparse.ArgumentParser):
     from benchmarks.execute import connect_scheduler
     from benchmarks.grid import QUICK_SCALE, make_grid
     from benchmarks.store import RecordStore
-    from tuners.optimizer import check_optimizer_name
     from tuners.plans import get_plan
 
     seeds = args.seeds if args.seeds is not None else (2 if args.quick else 10)
@@ -61,20 +114,9 @@ def _check(args: argparse.Namespace, parser: argparse.ArgumentParser):
     plans = [p.strip() for p in args.plans.split(",") if p.strip()]
     if not optimizers or not plans:
         parser.error("--optimizers and --plans must each name at least one entry.")
-    for o in optimizers:
-        if ":" in o:  # a user factory: it must import
-            import importlib
-
-            mod, _, attr = o.partition(":")
-            try:
-                getattr(importlib.import_module(mod), attr)
-            except (ImportError, AttributeError) as exc:
-                parser.error(f"--optimizers entry {o!r} cannot be imported: {exc}.")
-            continue
-        try:
-            check_optimizer_name(o)
-        except ValueError as exc:
-            parser.error(str(exc))
+    optimizers = _check_optimizers(optimizers, parser)
+    if not optimizers:
+        parser.error(f"--optimizers {args.optimizers!r} leaves no optimizer that can be loaded.")
     if "rl" in optimizers:
         try:
             import stable_baselines3  # noqa: F401
@@ -123,40 +165,114 @@ def _check(args: argparse.Namespace, parser: argparse.ArgumentParser):
     return specs, store, client
 
 
+class Interrupted(KeyboardInterrupt):
+    """Raised in the main thread by SIGINT or SIGTERM while the grid runs."""
+
+
+@contextlib.contextmanager
+def _interruptible() -> Iterator[None]:
+    """SIGINT and SIGTERM raise :class:`Interrupted` (once: later ones are ignored while stopping).
+
+    An inherited ``SIG_IGN`` for SIGINT (a background job) is respected. Handlers are restored
+    on exit; outside the main thread nothing is installed.
+    """
+    def handler(signum, frame):
+        for sig in saved:
+            signal.signal(sig, signal.SIG_IGN)
+        raise Interrupted(signal.Signals(signum).name)
+
+    saved: dict[int, object] = {}
+    try:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            if signal.getsignal(sig) is signal.SIG_IGN and sig == signal.SIGINT:
+                continue
+            saved[sig] = signal.signal(sig, handler)
+    except ValueError:  # not the main thread
+        pass
+    try:
+        yield
+    finally:
+        for sig, h in saved.items():
+            signal.signal(sig, h)
+
+
+def _resume_command(argv: Sequence[str]) -> str:
+    return "uuv-bench " + shlex.join(list(argv))
+
+
 def _run(argv: Sequence[str]) -> int:
     from benchmarks.execute import pending, run_grid
+    from benchmarks.provenance import is_stale, provenance
     from benchmarks.report import build_report
 
     args, parser = _parse_run(argv)
     specs, store, client = _check(args, parser)
-    todo = pending(specs, store, retry_failed=not args.no_retry_failed)
+    keys = {s.key for s in specs}
+    scan = store.scan(quarantine=True)
+    for d in scan.damaged:
+        where = f"moved to {d.moved_to}" if d.moved_to else "could not be moved"
+        print(f"uuv-bench: damaged record {d.name} ({d.reason}); {where}; its run will be rerun.", file=sys.stderr)
+    current = provenance()
+    stale = [r for r in scan.records if r.key in keys and is_stale(r.record, current)]
+    if stale and args.rerun_stale:
+        for r in stale:
+            store.move_aside(r.path, "stale")
+        print(f"uuv-bench: {len(stale)} record(s) made by other code moved into {store.folder / 'stale'}/ and "
+              "rerun (--rerun-stale).", file=sys.stderr)
+    elif stale:
+        names = ", ".join(r.key for r in stale[:5]) + (f" and {len(stale) - 5} more" if len(stale) > 5 else "")
+        print(f"uuv-bench: warning: {len(stale)} finished record(s) were made by other code (another source hash, "
+              f"or none recorded) and are reused: {names}. Pass --rerun-stale to rerun them.", file=sys.stderr)
+    moved = {r.key for r in stale} if args.rerun_stale else set()
+    statuses = {r.key: r.status for r in scan.records if r.key not in moved}
+    todo = pending(specs, store, retry_failed=not args.no_retry_failed, statuses=statuses)
     print(f"uuv-bench: {len(specs)} runs in the grid, {len(specs) - len(todo)} already finished, {len(todo)} to run "
           f"({'Dask ' + args.scheduler if client else f'{args.workers} local workers'}); records in {store.folder}/")
     t0 = time.perf_counter()
     bar = None
-    if not args.no_progress and todo:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=len(todo), unit="run", desc="uuv-bench")
+    new: list[dict] = []
 
     def on_record(rec):
+        new.append(rec)
         if bar is not None:
             s = rec["spec"]
             bar.set_postfix_str(f"{s['plan']}/{s['optimizer']}/seed{s['seed']}: {rec['status']}", refresh=False)
             bar.update(1)
 
     try:
-        new = run_grid(todo, store, workers=args.workers, client=client, on_record=on_record)
-    finally:
-        if bar is not None:
-            bar.close()
-        if client is not None:
-            client.close()
-    failed = [r for r in new if r["status"] != "ok"]
+        with _interruptible():
+            if not args.no_progress and todo:
+                from tqdm.auto import tqdm
+
+                bar = tqdm(total=len(todo), unit="run", desc="uuv-bench")
+            try:
+                run_grid(todo, store, workers=args.workers, client=client, on_record=on_record)
+            finally:
+                if bar is not None:
+                    bar.close()
+                if client is not None:
+                    client.close()
+    except Interrupted as exc:
+        grid_status = {s.key: store.status(s.key) for s in specs}
+        finished = sum(v is not None for v in grid_status.values())
+        failed = sum(v == "failed" for v in grid_status.values())
+        remain = len(pending(specs, store, retry_failed=not args.no_retry_failed))
+        print(f"\nuuv-bench: interrupted by {exc.args[0] if exc.args else 'a signal'}: {finished} of {len(specs)} runs "
+              f"are finished ({len(new)} in this session, {failed} failed), {remain} remain; runs in flight were "
+              f"discarded. Records in {store.folder}/. Resume with:\n  {_resume_command(argv)}", file=sys.stderr)
+        return EXIT_INTERRUPTED
     path = build_report(args.out)
-    print(f"{len(new)} runs in {time.perf_counter() - t0:.1f} s ({len(failed)} failed); report: {path}")
-    for r in failed:
-        print(f"  failed: {r['key']}: {r.get('error')}")
+    failed_new = [r for r in new if r["status"] != "ok"]
+    print(f"{len(new)} runs in {time.perf_counter() - t0:.1f} s ({len(failed_new)} failed); report: {path}")
+    failed_all = [s for s in specs if store.status(s.key) == "failed"]
+    if failed_all:
+        print(f"uuv-bench: {len(failed_all)} of {len(specs)} runs failed; each traceback is in the 'traceback' field "
+              f"of its record:")
+        by_key = {r["key"]: r for r in new}
+        for s in failed_all:
+            err = by_key[s.key].get("error") if s.key in by_key else "recorded in an earlier session"
+            print(f"  {store.path(s.key)}: {err}")
+        return EXIT_FAILED_RUNS
     return 0
 
 
@@ -170,6 +286,12 @@ def _report(argv: Sequence[str]) -> int:
         p.error(f"{str(args.folder)!r} holds no records/ folder; run uuv-bench --out {args.folder} first.")
     if not os.access(args.folder, os.W_OK):
         p.error(f"{str(args.folder)!r} is not writable.")
+    from benchmarks.store import RecordStore
+
+    for d in RecordStore(args.folder).scan(quarantine=True).damaged:
+        where = f"moved to {d.moved_to}" if d.moved_to else "could not be moved"
+        print(f"uuv-bench report: damaged record {d.name} ({d.reason}); {where}; left out of the report.",
+              file=sys.stderr)
     print(build_report(args.folder))
     return 0
 

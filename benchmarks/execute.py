@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import multiprocessing as mp
+import signal
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -20,23 +21,45 @@ def _run_in_worker(spec: RunSpec) -> dict[str, Any]:
     return run_one(spec)
 
 
-def _crashed_record(spec: RunSpec, exc: BaseException) -> dict[str, Any]:
-    from dataclasses import asdict
+def _pool_worker_init() -> None:
+    """Initialiser of a local pool worker: one thread each, and Ctrl-C left to the coordinator.
 
-    return {
-        "key": spec.key,
-        "spec": asdict(spec),
-        "status": "failed",
-        "error": f"worker process died: {type(exc).__name__}: {exc}",
-        "traceback": "",
-    }
+    A terminal's Ctrl-C reaches the whole process group; the coordinator handles it and
+    terminates the workers, so a worker must not die of it half way through writing a result.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    worker_init()
 
 
-def pending(specs: Sequence[RunSpec], store: RecordStore, *, retry_failed: bool = True) -> list[RunSpec]:
-    """The specs without a finished record (failed ones too, if ``retry_failed``)."""
+def _terminate_workers(pool: ProcessPoolExecutor) -> None:
+    """Stop a pool's workers now (their runs in flight are lost) without waiting for them."""
+    terminate = getattr(pool, "terminate_workers", None)  # Python >= 3.14
+    if terminate is not None:  # pragma: no cover - newer Python
+        terminate()
+        return
+    procs = list((getattr(pool, "_processes", None) or {}).values())  # stdlib detail, Python < 3.14
+    for proc in procs:
+        if proc.is_alive():
+            proc.terminate()
+    for proc in procs:
+        proc.join(10)
+
+
+def pending(
+    specs: Sequence[RunSpec],
+    store: RecordStore,
+    *,
+    retry_failed: bool = True,
+    statuses: dict[str, str] | None = None,
+) -> list[RunSpec]:
+    """The specs without a finished record (failed ones too, if ``retry_failed``).
+
+    ``statuses`` (key -> ``'ok'``/``'failed'``, e.g. from :meth:`RecordStore.scan`) saves
+    reading the records again; a damaged record counts as no record.
+    """
     out = []
     for s in specs:
-        st = store.status(s.key)
+        st = statuses.get(s.key) if statuses is not None else store.status(s.key)
         if st == "ok" or (st == "failed" and not retry_failed):
             continue
         out.append(s)
@@ -90,8 +113,12 @@ def run_grid(
         from dask.distributed import as_completed
 
         futures = [client.submit(_run_in_worker, s, key=f"uuv-bench-{s.key}", pure=False) for s in specs]
-        for fut in as_completed(futures):
-            finish(fut.result())
+        try:
+            for fut in as_completed(futures):
+                finish(fut.result())
+        except BaseException:  # Ctrl-C or SIGTERM: stop the cluster's work on this grid
+            client.cancel(futures)
+            raise
         return done
     if workers <= 1:
         for s in specs:
@@ -103,7 +130,8 @@ def run_grid(
         while queue:
             # a worker that dies (os._exit, a segfault) breaks the pool: its runs are recorded
             # as failed and a fresh pool takes the rest of the queue
-            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=worker_init) as pool:
+            pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_pool_worker_init)
+            try:
                 running: dict = {}
                 broken = False
                 while (queue and not broken) or running:
@@ -118,4 +146,9 @@ def run_grid(
                         except BrokenProcessPool as exc:
                             broken = True
                             finish(_crashed_record(s, exc))
+            except BaseException:  # Ctrl-C or SIGTERM: the runs in flight are lost, not waited for
+                _terminate_workers(pool)
+                pool.shutdown(wait=True, cancel_futures=True)
+                raise
+            pool.shutdown(wait=True)
     return done

@@ -10,10 +10,45 @@ import traceback
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-__all__ = ["RunSpec", "make_grid", "run_one", "QUICK_SCALE"]
+__all__ = [
+    "RunSpec",
+    "make_grid",
+    "run_one",
+    "expand_optimizers",
+    "QUICK_SCALE",
+    "DEFAULT_OPTIMIZERS",
+    "DEFAULT_PLANS",
+]
 
 #: Budget multiplier of the ``--quick`` profile (paper budgets x 0.05: 10/5 and 50 evaluations).
 QUICK_SCALE = 0.05
+#: The full default grid's optimisers (issue 7): the paper's BO, our BO, and the field's families.
+DEFAULT_OPTIMIZERS = (
+    "gp-bo",
+    "bo",
+    "tpe",
+    "cmaes",
+    "random",
+    "nevergrad:OnePlusOne",
+    "nevergrad:TwoPointsDE",
+    "rl",
+)
+DEFAULT_PLANS = ("paper-staged", "paper-simultaneous")
+
+
+def expand_optimizers(names: list[str]) -> list[str]:
+    """Expand the groups ``default`` (:data:`DEFAULT_OPTIMIZERS`) and ``all`` in a list of names.
+
+    ``all`` is every name :func:`tuners.optimizer.optimizer_names` lists (plain names and the
+    members the families declare). Duplicates are dropped, the first occurrence kept.
+    """
+    from tuners.optimizer import optimizer_names
+
+    out: list[str] = []
+    for n in names:
+        group = DEFAULT_OPTIMIZERS if n == "default" else (optimizer_names() if n == "all" else (n,))
+        out += [g for g in group if g not in out]
+    return out
 
 
 @dataclass(frozen=True)
@@ -83,16 +118,25 @@ def make_grid(
 
 
 def _resolve_optimizer(name: str) -> str:
-    """Register a ``module:attribute`` factory under its own path and return the name to use."""
-    from tuners.optimizer import optimizer_names, register_optimizer
+    """The registry name to use for ``name``.
 
-    if ":" in name and name not in optimizer_names():
-        register_optimizer(name, name)
+    A name the tuners registry accepts (a plain name or a ``family:member`` name) is used as
+    is; any other ``module:attribute`` is registered as a user factory under its own path.
+    """
+    from tuners.optimizer import check_optimizer_name, register_optimizer
+
+    try:
+        return check_optimizer_name(name)
+    except ValueError:
+        if ":" not in name:
+            raise
+    register_optimizer(name, name, overwrite=True)
     return name
 
 
 def run_one(spec: RunSpec) -> dict[str, Any]:
     """Execute one run and return its record (``status`` ``'ok'`` or ``'failed'``); never raises."""
+    from benchmarks.provenance import provenance
     from tuners import run_plan
     from tuners.plans import get_plan
 
@@ -102,6 +146,7 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
         "spec": asdict(spec),
         "host": platform.node(),
         "started": t0,
+        "provenance": provenance(),
     }
     try:
         plan = get_plan(spec.plan)

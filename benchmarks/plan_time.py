@@ -16,9 +16,8 @@ import numpy as np
 
 from tuners import run_plan
 from tuners.optimizer import check_optimizer_name
+from tuners.paper import REPORTED
 from tuners.plans import get_plan
-
-PAPER = {"paper-staged": (8.41 * 3600, 613.25), "paper-simultaneous": (61.46 * 3600, 955.25)}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -61,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
                 }
                 rows.append(row)
                 ct = f"{c.completion_time_s:.2f}" if math.isfinite(c.completion_time_s) else "-"
-                paper_h = PAPER.get(plan.name, (math.nan,))[0] / 3600
+                paper_h = REPORTED[plan.name]["hours"][0] if plan.name in REPORTED else math.nan
                 print(
                     f"{plan.name:<20} {opt:<8} {seed:>4} {r.n_evaluations:>6} {r.wall_time_s:>9.1f} {r.sim_time_s:>8.1f} "
                     f"{r.opt_time_s:>8.1f} {ct:>13} {c.log_cost:>10.2f} {paper_h:>9.2f}"

@@ -7,20 +7,23 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks.grid import QUICK_SCALE, make_grid
+from benchmarks.report import CSV_FILES as _CSV
 
 REPO = Path(__file__).resolve().parents[2]
 
 OPTIMIZERS = ["random", "cmaes"]
 PLANS = ["paper-staged", "paper-simultaneous"]
 #: The tables build_report writes (summary.md aside).
-CSV_FILES = ["performance.csv", "cost.csv", "scores.csv", "targets.csv", "tests.csv", "winrate.csv", "runs.csv"]
+CSV_FILES = list(_CSV)
 PNG_FILES = [
     *(f"curves_{p}_{x}.png" for p in PLANS for x in ("evals", "time")),
     *(f"ecdf_{p}.png" for p in PLANS),
+    "profiles.png",
     "winrate.png",
 ]
-#: Timing and provenance fields of a record: legitimately differ between two executions.
-TIMING_KEYS = {"sim_time_s", "opt_time_s", "wall_time_s", "host", "started", "finished"}
+#: Timing and provenance fields of a record: legitimately differ between two executions (the
+#: source hash too: other work edits the tree between the executions a test compares).
+TIMING_KEYS = {"sim_time_s", "opt_time_s", "wall_time_s", "host", "started", "finished", "provenance"}
 
 
 def quick_args(out: Path, *extra: str, optimizers=OPTIMIZERS, plans=PLANS) -> list[str]:

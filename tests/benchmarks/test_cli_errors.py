@@ -56,10 +56,12 @@ BASE = ["--optimizers", "random", "--plans", "paper-simultaneous", "--quick"]
         (["--optimizers", "tests.benchmarks.failing_optimizer:Nope", "--plans", "paper-staged"],
          ["'tests.benchmarks.failing_optimizer:Nope'"]),
         (["--optimizers", ",", "--plans", "paper-staged"], ["--optimizers"]),
+        (["--optimizers", "os:path", "--plans", "paper-staged", "--quick"], ["'os:path'", "not a callable"]),
+        (["--optimizers", "optuna:TPESampel", "--plans", "paper-staged", "--quick"], ["TPESampel"]),
     ],
     ids=["optimizer", "optimizer-in-list", "plan-typo", "plan", "plan-file", "seeds-0", "seeds-negative", "workers-0",
          "budget-scale-0", "budget-scale-nan", "options-json", "options-not-object", "options-not-nested",
-         "factory-module", "factory-attribute", "no-optimizer"],
+         "factory-module", "factory-attribute", "no-optimizer", "not-callable", "family-member"],
 )
 def test_bad_input_exits_2_naming_the_value(argv, expected, tmp_path, capsys):
     err = _fails_at_start(argv, tmp_path / "out", capsys)

@@ -106,13 +106,12 @@ def test_quick_grid_local_pool_report_tables(quick_pool):
     for r in runs:
         assert int(r["evaluations"]) == quick_pool["records"][r["key"]]["result"]["n_evaluations"]
 
-    tests = read_csv(root / "tests.csv")
-    assert sorted((r["optimizer"], r["quantity"]) for r in tests) == sorted(
-        (o, q) for o in OPTIMIZERS for q in ("evaluations", "wall time [s]", "closing ln eTxIAE")
-    )
+    tests = read_csv(root / "staged_vs_simultaneous.csv")
+    assert sorted(r["optimizer"] for r in tests) == sorted(OPTIMIZERS)
     for r in tests:
         assert 0.0 <= float(r["p-value"]) <= 1.0
         assert (r["n staged"], r["n simult."]) == ("2", "2")
+        assert r["evaluations used (median staged / simult.)"] == "45 / 50"
 
     targets = read_csv(root / "targets.csv")
     stages = {"paper-staged": 6, "paper-simultaneous": 1}
@@ -197,11 +196,12 @@ def test_report_command_without_records_exits_2(tmp_path, capsys):
 def test_failing_optimizer_is_recorded_and_retried(tmp_path, capsys):
     root = tmp_path / "out"
     args = quick_args(root, "--seeds", "1", "--workers", "2", optimizers=["random", FAILING], plans=["paper-staged"])
-    assert main(args) == 0
+    assert main(args) == 1  # a failed run makes the grid fail
     out = capsys.readouterr().out
     (ok_spec, bad_spec) = quick_grid(1, ["random", FAILING], ["paper-staged"])
     assert "2 runs in the grid, 0 already finished, 2 to run" in out
-    assert f"failed: {bad_spec.key}: DeliberateError: {MESSAGE}" in out
+    assert "1 of 2 runs failed; each traceback is in the 'traceback' field of its record" in out
+    assert f"{root / 'records' / bad_spec.key}.json: DeliberateError: {MESSAGE}" in out
     assert "(1 failed)" in out
 
     records = load_records(root)
@@ -226,14 +226,14 @@ def test_failing_optimizer_is_recorded_and_retried(tmp_path, capsys):
     ok_path, bad_path = root / "records" / f"{ok_spec.key}.json", root / "records" / f"{bad_spec.key}.json"
     ok_before, bad_before = stat_of(ok_path), stat_of(bad_path)
 
-    # --no-retry-failed: nothing to run, nothing rewritten
-    assert main([*args, "--no-retry-failed"]) == 0
+    # --no-retry-failed: nothing to run, nothing rewritten; the grid still holds a failed run
+    assert main([*args, "--no-retry-failed"]) == 1
     out = capsys.readouterr().out
     assert "2 runs in the grid, 2 already finished, 0 to run" in out
     assert stat_of(ok_path) == ok_before and stat_of(bad_path) == bad_before
 
     # default: the failed run is retried (and fails again), the finished one is kept
-    assert main(args) == 0
+    assert main(args) == 1
     out = capsys.readouterr().out
     assert "2 runs in the grid, 1 already finished, 1 to run" in out
     assert stat_of(ok_path) == ok_before
@@ -250,7 +250,7 @@ def test_failed_run_succeeds_on_retry(tmp_path, monkeypatch, capsys):
     root = tmp_path / "out"
     args = quick_args(root, "--seeds", "1", "--workers", "1", optimizers=[FLAKY], plans=["paper-staged"])
     (spec,) = quick_grid(1, [FLAKY], ["paper-staged"])
-    assert main(args) == 0
+    assert main(args) == 1
     assert load_records(root)[spec.key]["status"] == "failed"
     assert "## Failed runs" in (root / "summary.md").read_text()
     capsys.readouterr()
@@ -264,6 +264,21 @@ def test_failed_run_succeeds_on_retry(tmp_path, monkeypatch, capsys):
     summary = (root / "summary.md").read_text()
     assert "1 finished runs and 0 failed runs" in summary and "## Failed runs" not in summary
     assert [(r["optimizer"], r["plan"]) for r in read_csv(root / "cost.csv")] == [(FLAKY, "paper-staged")]
+
+
+def test_every_run_failing_exits_1_and_says_where_the_tracebacks_are(tmp_path, capsys):
+    """Issue 10 item 11: a grid whose every run fails must not exit 0."""
+    root = tmp_path / "out"
+    args = quick_args(root, "--workers", "1", optimizers=[FAILING], plans=["paper-simultaneous"])
+    assert main(args) == 1
+    out = capsys.readouterr().out
+    specs = quick_grid(2, [FAILING], ["paper-simultaneous"])
+    assert "2 runs in" in out and "(2 failed)" in out
+    assert "2 of 2 runs failed; each traceback is in the 'traceback' field of its record" in out
+    for s in specs:
+        path = root / "records" / f"{s.key}.json"
+        assert f"{path}: DeliberateError: {MESSAGE}" in out
+        assert "Traceback (most recent call last)" in json.loads(path.read_text())["traceback"]
 
 
 # ------------------------------------------------------------------------- TOML plans

@@ -18,6 +18,7 @@ from benchmarks.execute import pending, run_grid
 from benchmarks.grid import QUICK_SCALE, RunSpec, make_grid, run_one
 from benchmarks.store import RecordStore
 from tests.benchmarks.failing_optimizer import MESSAGE
+from tests.benchmarks.handmade import record_for
 from tests.benchmarks.helpers import REPO, outcome, record_files, stray_files
 
 FAILING = "tests.benchmarks.failing_optimizer:Factory"
@@ -80,7 +81,7 @@ def test_key_is_file_safe(spec, tmp_path):
     assert re.fullmatch(r"[A-Za-z0-9._-]+", key), key
     assert key not in (".", "..")
     store = RecordStore(tmp_path)
-    path = store.write({"key": key, "status": "ok"})
+    path = store.write(record_for(spec))
     assert path.parent == store.folder and path.name == f"{key}.json"
     assert store.status(key) == "ok"
     assert [p.name for p in store.folder.iterdir()] == [f"{key}.json"]
@@ -89,7 +90,7 @@ def test_key_is_file_safe(spec, tmp_path):
 def test_key_fits_a_file_name_for_long_plan_paths(tmp_path):
     spec = RunSpec("random", "/data/" + "nested-folder/" * 20 + "my_plan.toml", 0)
     assert len(spec.key.encode()) <= 255 - len(".json")
-    RecordStore(tmp_path).write({"key": spec.key, "status": "ok"})
+    RecordStore(tmp_path).write(record_for(spec))
     assert RecordStore(tmp_path).status(spec.key) == "ok"
 
 
@@ -110,37 +111,44 @@ def test_make_grid_order_and_options():
 def test_pending_skips_ok_and_optionally_failed(tmp_path):
     specs = make_grid(["random", "cmaes", "tpe"], ["paper-staged"], 1)
     store = RecordStore(tmp_path)
-    store.write({"key": specs[0].key, "status": "ok"})
-    store.write({"key": specs[1].key, "status": "failed", "error": "x"})
+    store.write(record_for(specs[0]))
+    store.write(record_for(specs[1], "failed"))
     assert pending(specs, store) == [specs[1], specs[2]]
     assert pending(specs, store, retry_failed=False) == [specs[2]]
     # a corrupt record counts as missing
     store.path(specs[0].key).write_text('{"key": "trunc')
     assert store.status(specs[0].key) is None
     assert pending(specs, store, retry_failed=False) == [specs[0], specs[2]]
+    # so does valid JSON of the wrong shape
+    store.path(specs[1].key).write_text(json.dumps({**record_for(specs[1]), "result": {"stages": 3}}))
+    assert store.status(specs[1].key) is None
+    assert pending(specs, store, retry_failed=False) == specs
 
 
 # ------------------------------------------------------------------------- RecordStore
 def test_write_then_read_back(tmp_path):
     store = RecordStore(tmp_path / "root")
-    rec = {"key": "k1", "status": "ok", "value": [1.5, "inf", None]}
+    spec0, spec1 = RunSpec("random", "paper-staged", 0), RunSpec("random", "paper-staged", 1)
+    rec = record_for(spec1)
     path = store.write(rec)
-    assert path == tmp_path / "root" / "records" / "k1.json"
-    assert json.loads(path.read_text()) == rec
-    assert store.status("k1") == "ok" and store.status("nope") is None
-    store.write({**rec, "status": "failed"})
-    assert store.status("k1") == "failed"
-    store.write({"key": "k0", "status": "ok"})
-    assert [r["key"] for r in store.records()] == ["k0", "k1"]
+    assert path == tmp_path / "root" / "records" / f"{spec1.key}.json"
+    assert json.loads(path.read_text()) == json.loads(json.dumps(rec))
+    assert store.status(spec1.key) == "ok" and store.status("nope") is None
+    store.write(record_for(spec1, "failed"))
+    assert store.status(spec1.key) == "failed"
+    store.write(record_for(spec0))
+    assert [r["key"] for r in store.records()] == sorted([spec0.key, spec1.key])
     assert stray_files(store.root) == []
 
 
-def test_records_skips_temp_and_corrupt_files(tmp_path):
+def test_records_skips_temp_and_corrupt_files_without_moving_them(tmp_path):
     store = RecordStore(tmp_path)
-    store.write({"key": "a", "status": "ok"})
+    spec = RunSpec("random", "paper-staged", 0)
+    store.write(record_for(spec))
     (store.folder / ".b-123.tmp").write_text('{"key": "b", "st')  # a temp file left by a kill
     (store.folder / "c.json").write_text('{"key": "c", "st')  # a truncated file
-    assert [r["key"] for r in store.records()] == ["a"]
+    assert [r["key"] for r in store.records()] == [spec.key]
+    assert (store.folder / "c.json").exists()
     assert list(RecordStore(tmp_path / "empty").records()) == []
 
 
@@ -231,7 +239,7 @@ def test_ensure_writable(tmp_path):
         (RunSpec("random", "no-such-plan", 0), "ValueError: The 'plan' parameter"),
         (RunSpec("no-such-optimizer", "paper-staged", 0), "ValueError: The 'optimizer' parameter"),
         (RunSpec("random", "paper-staged", 0, budget_scale=-1.0), "ValueError"),
-        (RunSpec("random", "paper-simultaneous", 0, budget_scale=QUICK_SCALE, options={"bogus": 1}), "TypeError"),
+        (RunSpec("random", "paper-simultaneous", 0, budget_scale=QUICK_SCALE, options={"bogus": 1}), ""),
         (RunSpec(FAILING, "paper-staged", 0, budget_scale=QUICK_SCALE), f"DeliberateError: {MESSAGE}"),
     ],
     ids=["plan", "optimizer", "budget-scale", "options", "user-factory"],
@@ -240,6 +248,8 @@ def test_run_one_returns_failed_record_instead_of_raising(spec, error):
     rec = run_one(spec)
     assert rec["status"] == "failed"
     assert rec["error"].startswith(error), rec["error"]
+    if spec.options:  # TypeError or ValueError (declared options): it names the option
+        assert re.match(r"(TypeError|ValueError): .*bogus", rec["error"]), rec["error"]
     assert rec["key"] == spec.key and rec["spec"] == asdict(spec)
     assert "Traceback (most recent call last)" in rec["traceback"]
     assert rec["traceback"].rstrip().splitlines()[-1].endswith(rec["error"])

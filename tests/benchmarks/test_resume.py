@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
 import signal
 import subprocess
 import sys
@@ -118,26 +119,37 @@ def test_sigkill_then_rerun_keeps_finished_records(tmp_path, quick_pool):
         assert outcome(records[key]) == outcome(rec), key
 
 
-def test_sigint_stops_cleanly_and_leaves_only_complete_records(tmp_path):
+@pytest.mark.parametrize("how", ["SIGINT to the process group (Ctrl-C)", "SIGTERM to uuv-bench"])
+def test_interrupt_stops_cleanly_with_counts_and_the_resume_command(tmp_path, how):
+    """Issue 10 item 13: no traceback, exit 130, how many runs are finished and remain, the command to resume."""
     root = tmp_path / "out"
-    cmd = [sys.executable, "-m", "benchmarks",
-           *quick_args(root, "--seeds", "3", "--workers", "2", optimizers=["random"])]
+    argv = quick_args(root, "--seeds", "3", "--workers", "2", optimizers=["random"])
+    cmd = [sys.executable, "-m", "benchmarks", *argv]
     specs = quick_grid(3, ["random"])
-    proc = _start(cmd, tmp_path, "sigint")
+    proc = _start(cmd, tmp_path, "stop")
     try:
         _wait_for_records(proc, root, 1)
-        proc.send_signal(signal.SIGINT)
+        if how.startswith("SIGINT"):
+            os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the workers get it too
+        else:
+            proc.send_signal(signal.SIGTERM)
         rc = proc.wait(60)
-        assert rc != 0
-        assert "KeyboardInterrupt" in (tmp_path / "sigint.err").read_text()
         time.sleep(0.5)
         assert _live_group_members(proc.pid) == [], "worker processes survived the interrupted run"
     finally:
         _cleanup(proc)
+    err = (tmp_path / "stop.err").read_text()
+    assert rc == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     done = load_records(root)
     assert 1 <= len(done) < len(specs)
     assert set(done) <= {s.key for s in specs}
     assert all(r["status"] == "ok" for r in done.values())
     assert stray_files(root) == []
-    # a rerun would run exactly the missing runs
-    assert pending(specs, RecordStore(root)) == [s for s in specs if s.key not in done]
+    remaining = pending(specs, RecordStore(root))
+    assert remaining == [s for s in specs if s.key not in done]  # a rerun runs exactly the missing runs
+    signame = "SIGINT" if how.startswith("SIGINT") else "SIGTERM"
+    assert (f"interrupted by {signame}: {len(done)} of {len(specs)} runs are finished" in err
+            and f"{len(remaining)} remain" in err), err
+    assert "uuv-bench " + shlex.join(argv) in err  # the exact command that resumes
+    assert not (root / "summary.md").exists()

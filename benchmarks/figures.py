@@ -1,0 +1,172 @@
+"""The report's figures: best-so-far curves, ECDFs, win rates, data and performance profiles.
+
+Each function returns a matplotlib :class:`~matplotlib.figure.Figure` (Agg canvas, no pyplot
+state) or None when there is nothing to draw.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.ticker import NullFormatter, ScalarFormatter
+
+from benchmarks.profiles import data_profile, performance_profile
+from benchmarks.runs import Run, StageRun, optimizers_of, stage_order, stage_problems
+
+__all__ = ["curves_figure", "ecdf_figure", "winrate_figure", "profiles_figure"]
+
+
+def _plain_log_ticks(ax) -> None:
+    """Log axes labelled 1, 10, 100 rather than 10^0, 10^1, 10^2 (and no minor labels)."""
+    for axis in (ax.xaxis, ax.yaxis):
+        if axis.get_scale() == "log":
+            axis.set_major_formatter(ScalarFormatter())
+            axis.set_minor_formatter(NullFormatter())
+
+
+def _band(curves: list[np.ndarray], length: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Median and IQR of best-so-far curves, each held at its last value up to ``length``."""
+    m = np.array([np.concatenate([c, np.full(length - len(c), c[-1])]) if len(c) else np.full(length, np.nan)
+                  for c in curves])
+    return np.nanmedian(m, 0), np.nanpercentile(m, 25, 0), np.nanpercentile(m, 75, 0)
+
+
+def _grid(n: int, w: float, h: float) -> tuple[Figure, int, int]:
+    cols = min(3, n)
+    rows = int(math.ceil(n / cols))
+    fig = Figure(figsize=(w * cols, h * rows), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig, rows, cols
+
+
+def curves_figure(runs: list[Run], plan: str, *, x: str = "evaluations") -> Figure | None:
+    """Best-so-far per stage of ``plan``: median and IQR over seeds, one line per optimiser."""
+    stages = stage_order(runs, plan)
+    if not stages:
+        return None
+    problems = stage_problems(runs)
+    fig, rows, cols = _grid(len(stages), 4.2, 3.2)
+    for i, stage in enumerate(stages):
+        ax = fig.add_subplot(rows, cols, i + 1)
+        by_opt = problems[(plan, stage)]
+        first: StageRun = next(iter(by_opt.values()))[0]
+        for o in optimizers_of(runs):
+            sts = by_opt.get(o)
+            if not sts:
+                continue
+            length = max(st.budget for st in sts)
+            med, lo, hi = _band([st.curve for st in sts], length)
+            if x == "evaluations":
+                xs = np.arange(1, length + 1)
+            else:
+                xs = np.median(np.array([np.concatenate([st.time, np.full(length - st.n, st.time[-1])]) for st in sts]), 0)
+            (line,) = ax.plot(xs, med, label=o)
+            ax.fill_between(xs, lo, hi, color=line.get_color(), alpha=0.2, lw=0)
+        if first.threshold is not None:
+            ax.axhline(first.threshold, color="k", ls="--", lw=0.8)
+        ax.set_xscale("log")
+        ax.set_xlabel("evaluations" if x == "evaluations" else "wall time [s]")
+        if not first.log_scale:
+            ax.set_yscale("log")
+        ax.set_ylabel("best ln eTxIAE" if first.log_scale else "best IAE")
+        ax.set_title(stage)
+        ax.grid(alpha=0.3)
+        _plain_log_ticks(ax)
+        if i == 0:
+            ax.legend(fontsize=7)
+    fig.suptitle(f"{plan}: best so far (median, IQR over seeds) against {x}")
+    return fig
+
+
+def ecdf_figure(runs: list[Run], plan: str) -> Figure | None:
+    """ECDF of evaluations to reach each stage's threshold (unreached runs never count)."""
+    stages = stage_order(runs, plan)
+    if not stages:
+        return None
+    problems = stage_problems(runs)
+    fig, rows, cols = _grid(len(stages), 4.2, 3.0)
+    for i, stage in enumerate(stages):
+        ax = fig.add_subplot(rows, cols, i + 1)
+        for o in optimizers_of(runs):
+            sts = problems[(plan, stage)].get(o)
+            if not sts:
+                continue
+            k = np.arange(1, max(st.budget for st in sts) + 1)
+            hits = np.array([st.evals_to_target or np.inf for st in sts])
+            ax.step(k, (hits[None, :] <= k[:, None]).mean(1), where="post", label=o)
+        ax.set_xscale("log")
+        ax.set_ylim(-0.02, 1.02)
+        ax.set_xlabel("evaluations")
+        ax.set_ylabel("share of runs at threshold")
+        ax.set_title(stage)
+        ax.grid(alpha=0.3)
+        _plain_log_ticks(ax)
+        if i == 0:
+            ax.legend(fontsize=7)
+    fig.suptitle(f"{plan}: evaluations to reach the paper's thresholds (ECDF over seeds)")
+    return fig
+
+
+def winrate_figure(opts: list[str], rate: np.ndarray) -> Figure:
+    """Heat map of the win-rate matrix (row over column)."""
+    fig = Figure(figsize=(1.2 * len(opts) + 2, 1.0 * len(opts) + 1.5), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    im = ax.imshow(rate, vmin=0, vmax=1, cmap="RdBu")
+    ax.set_xticks(range(len(opts)), opts, rotation=30)
+    ax.set_yticks(range(len(opts)), opts)
+    for i in range(len(opts)):
+        for j in range(len(opts)):
+            if i != j and np.isfinite(rate[i, j]):
+                ax.text(j, i, f"{rate[i, j]:.2f}", ha="center", va="center", fontsize=8)
+    ax.set_title("win rate of row over column")
+    fig.colorbar(im, ax=ax, shrink=0.8)
+    return fig
+
+
+def profiles_figure(times: dict[float, np.ndarray], dims: Sequence[int], solvers: list[str]) -> Figure | None:
+    """Data profiles (top) and performance profiles (bottom), one column per tolerance tau."""
+    taus = [tau for tau, t in times.items() if t.shape[0]]
+    if not taus:
+        return None
+    fig = Figure(figsize=(4.4 * len(taus), 6.4), layout="constrained")
+    FigureCanvasAgg(fig)
+    n_p = next(iter(times.values())).shape[0]
+    for c, tau in enumerate(taus):
+        t = times[tau]
+        finite = t[np.isfinite(t)]
+        units = t / (np.asarray(dims, float)[:, None] + 1.0)
+        amax = float(units[np.isfinite(units)].max()) * 1.05 if finite.size else 2.0
+        alphas = np.geomspace(0.1, max(amax, 2.0), 200)
+        ax = fig.add_subplot(2, len(taus), c + 1)
+        d = data_profile(t, dims, alphas)
+        for j, s in enumerate(solvers):
+            ax.step(alphas, d[:, j], where="post", label=s)
+        ax.set_xscale("log")
+        ax.set_ylim(-0.02, 1.02)
+        ax.set_xlabel("evaluations / (d + 1)")
+        ax.set_ylabel("share of problems solved")
+        ax.set_title(f"data profile, tau = {tau:g}")
+        ax.grid(alpha=0.3)
+        _plain_log_ticks(ax)
+        if c == 0:
+            ax.legend(fontsize=7)
+        ax = fig.add_subplot(2, len(taus), len(taus) + c + 1)
+        best = t.min(axis=1)
+        rmax = float(np.nanmax(np.where(np.isfinite(t), t / best[:, None], np.nan))) if finite.size else 2.0
+        ratios = np.geomspace(1.0, max(2.0, rmax * 1.05), 200)
+        rho = performance_profile(t, ratios)
+        for j, s in enumerate(solvers):
+            ax.step(ratios, rho[:, j], where="post", label=s)
+        ax.set_xscale("log", base=2)
+        ax.set_ylim(-0.02, 1.02)
+        ax.set_xlabel("evaluations / fastest solver's")
+        ax.set_ylabel("share of problems")
+        ax.set_title(f"performance profile, tau = {tau:g}")
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"Moré-Wild profiles over {n_p} stage problems (plan x stage x seed)")
+    return fig

@@ -1,0 +1,219 @@
+"""The benchmark's runs as the report sees them, read through :class:`tuners.PlanResult`.
+
+A :class:`Run` is one finished record (optimiser x plan x seed); its :class:`StageRun` items
+are the stages of the plan, each a *problem* of the statistics (``(plan, stage, seed)``).
+Step stages are scored on their cost (IAE); the square stage on ``ln eTxIAE``, whose raw
+values span hundreds of orders of magnitude.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from benchmarks.grid import DEFAULT_OPTIMIZERS
+from tuners.paper import SIMULINK_S_PER_EVAL, SIMULTANEOUS, STAGED
+from tuners.results import ClosingEvaluation, PlanResult, StageResult
+
+__all__ = [
+    "Run",
+    "StageRun",
+    "load_runs",
+    "plans_of",
+    "optimizers_of",
+    "stage_problems",
+    "stage_order",
+    "PLAN_LABEL",
+]
+
+#: Short labels of the paper's plans in tables.
+PLAN_LABEL = {STAGED: "staged", SIMULTANEOUS: "simultaneous"}
+
+
+@dataclass(frozen=True, kw_only=True)
+class StageRun:
+    """One stage of one run, on the report's scale.
+
+    Attributes
+    ----------
+    plan, optimizer, stage, env_id : str
+    seed : int
+    dim : int
+        Number of tuned gains.
+    budget : int
+        The stage's evaluation budget.
+    threshold : float or None
+        The cost threshold on the report's scale (``ln`` of it for the square stage).
+    log_scale : bool
+        True for the square stage (values are ``ln eTxIAE``), False for step stages (IAE).
+    values : ndarray
+        Every evaluation's value on the report's scale, shape (n,).
+    time : ndarray
+        Cumulative simulation plus optimiser time after each evaluation, s, shape (n,).
+    evals_to_target : int or None
+        1-based evaluation at which the value first fell below the threshold (None: never).
+    """
+
+    plan: str
+    optimizer: str
+    seed: int
+    stage: str
+    env_id: str
+    dim: int
+    budget: int
+    threshold: float | None
+    log_scale: bool
+    values: np.ndarray
+    time: np.ndarray
+    evals_to_target: int | None
+
+    @property
+    def n(self) -> int:
+        """Evaluations used."""
+        return len(self.values)
+
+    @property
+    def curve(self) -> np.ndarray:
+        """Best value so far after each evaluation, shape (n,)."""
+        return np.minimum.accumulate(self.values)
+
+    @property
+    def best(self) -> float:
+        return float(np.min(self.values)) if self.n else math.nan
+
+    @property
+    def reached(self) -> bool:
+        return self.evals_to_target is not None
+
+    @classmethod
+    def from_stage(cls, s: StageResult, *, plan: str, optimizer: str, seed: int) -> StageRun:
+        log_scale = s.env_id == "UUVSquare"
+        cost = np.array([e.cost for e in s.evaluations], float)
+        values = np.array([e.log_cost for e in s.evaluations], float) if log_scale else cost
+        thr = s.cost_threshold
+        hit = np.flatnonzero(cost < thr) if thr is not None else np.zeros(0, int)
+        return cls(
+            plan=plan,
+            optimizer=optimizer,
+            seed=seed,
+            stage=s.stage,
+            env_id=s.env_id,
+            dim=len(s.best_gains),
+            budget=int(s.max_evaluations),
+            threshold=None if thr is None else (math.log(thr) if log_scale else float(thr)),
+            log_scale=log_scale,
+            values=values,
+            time=np.cumsum([e.sim_time_s + e.opt_time_s for e in s.evaluations]),
+            evals_to_target=int(hit[0]) + 1 if len(hit) else None,
+        )
+
+
+@dataclass(frozen=True, kw_only=True)
+class Run:
+    """One finished benchmark run: its record's key and spec, its result and its stages."""
+
+    key: str
+    optimizer: str
+    seed: int
+    result: PlanResult
+    stages: tuple[StageRun, ...]
+    provenance: dict[str, Any] | None = None
+
+    @property
+    def plan(self) -> str:
+        return self.result.plan
+
+    @property
+    def n(self) -> int:
+        return self.result.n_evaluations
+
+    @property
+    def wall(self) -> float:
+        return float(self.result.wall_time_s)
+
+    @property
+    def sim(self) -> float:
+        return float(self.result.sim_time_s)
+
+    @property
+    def opt(self) -> float:
+        return float(self.result.opt_time_s)
+
+    @property
+    def simulink_h(self) -> float:
+        """Evaluations times the original Simulink model's wall time per evaluation, h."""
+        return sum(st.n * SIMULINK_S_PER_EVAL["square" if st.log_scale else "step"] for st in self.stages) / 3600
+
+    def closing(self, label: str) -> ClosingEvaluation | None:
+        try:
+            return self.result.closing_of(label)
+        except KeyError:
+            return None
+
+    @property
+    def tuned(self) -> ClosingEvaluation | None:
+        return self.closing("tuned")
+
+    @property
+    def manual(self) -> ClosingEvaluation | None:
+        return self.closing("manual")
+
+    @classmethod
+    def from_record(cls, record: dict[str, Any], result: PlanResult | None = None) -> Run:
+        """A run from an ``ok`` record (``result`` saves parsing ``record['result']`` again)."""
+        result = PlanResult.from_dict(record["result"]) if result is None else result
+        optimizer = record["spec"]["optimizer"]  # the name asked for (a user factory's path, say)
+        seed = int(record["spec"]["seed"])
+        stages = tuple(StageRun.from_stage(s, plan=result.plan, optimizer=optimizer, seed=seed) for s in result.stages)
+        return cls(key=record["key"], optimizer=optimizer, seed=seed, result=result, stages=stages,
+                   provenance=record.get("provenance"))
+
+
+def load_runs(records: Iterable[Any]) -> list[Run]:
+    """Runs of the ``ok`` records, sorted by (plan, optimizer, seed).
+
+    ``records`` holds :class:`benchmarks.store.StoredRecord` items or plain record dicts.
+    """
+    out = []
+    for rec in records:
+        record, result = (rec.record, rec.result) if hasattr(rec, "record") else (rec, None)
+        if record.get("status") == "ok":
+            out.append(Run.from_record(record, result))
+    out.sort(key=lambda r: (r.plan, r.optimizer, r.seed))
+    return out
+
+
+def plans_of(runs: Iterable[Run]) -> list[str]:
+    """Plans present, the paper's two first."""
+    names = {r.plan for r in runs}
+    return [p for p in (STAGED, SIMULTANEOUS) if p in names] + sorted(names - {STAGED, SIMULTANEOUS})
+
+
+def optimizers_of(runs: Iterable[Run]) -> list[str]:
+    """Optimisers present, in the default grid's order, then by name."""
+    order = list(DEFAULT_OPTIMIZERS)
+    return sorted({r.optimizer for r in runs}, key=lambda o: (order.index(o) if o in order else len(order), o))
+
+
+def stage_order(runs: Iterable[Run], plan: str) -> list[str]:
+    """The stages of ``plan`` in the plan's order (as run)."""
+    seen: dict[str, None] = {}
+    for r in runs:
+        if r.plan == plan:
+            for st in r.stages:
+                seen.setdefault(st.stage)
+    return list(seen)
+
+
+def stage_problems(runs: Iterable[Run]) -> dict[tuple[str, str], dict[str, list[StageRun]]]:
+    """(plan, stage) -> optimizer -> the stage's runs (one per seed, seed order)."""
+    out: dict[tuple[str, str], dict[str, list[StageRun]]] = defaultdict(lambda: defaultdict(list))
+    for r in runs:
+        for st in r.stages:
+            out[(r.plan, st.stage)][r.optimizer].append(st)
+    return out

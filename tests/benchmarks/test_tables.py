@@ -1,0 +1,171 @@
+"""benchmarks.tables on the hand-made records (numbers worked out by hand) and on real quick runs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from benchmarks import tables as T
+from benchmarks.runs import load_runs
+from benchmarks.stats import wilson_interval
+from tests.benchmarks.handmade import DATA, SIMULT, STAGED, make_record, records
+
+E = math.exp
+
+
+@pytest.fixture
+def runs():
+    return load_runs(records())
+
+
+def _rows(table):
+    header, rows = table
+    return [dict(zip(header, r)) for r in rows]
+
+
+def _rate(k, n):
+    lo, hi = wilson_interval(k, n)
+    return f"{k}/{n} = {k / n:.2f} [{lo:.2f}, {hi:.2f}]"
+
+
+def test_runs_read_through_plan_result(runs):
+    assert len(runs) == len(DATA)
+    assert [(r.plan, r.optimizer, r.seed) for r in runs] == sorted(DATA)
+    for r in runs:
+        costs, _ = DATA[(r.plan, r.optimizer, r.seed)]
+        assert r.n == len(costs) == sum(st.n for st in r.stages)
+        (st,) = r.stages
+        assert np.array_equal(st.curve, np.minimum.accumulate(np.log(costs) if r.plan == SIMULT else costs))
+        assert st.time[-1] == pytest.approx(0.75 * len(costs))
+    to_target = {(r.plan, r.optimizer, r.seed): r.stages[0].evals_to_target for r in runs}
+    assert to_target[(STAGED, "random", 0)] == 3
+    assert to_target[(STAGED, "cmaes", 0)] == 1
+    assert to_target[(STAGED, "random", 1)] is None and to_target[(STAGED, "cmaes", 1)] is None
+    assert all(v is None for k, v in to_target.items() if k[0] == SIMULT)
+    assert len(load_runs([*records(), {"key": "x", "status": "failed", "error": "E"}])) == len(DATA)
+
+
+def test_cost_table(runs):
+    t = {(r["optimizer"], r["plan"]): r for r in _rows(T.cost_table(runs))}
+    assert list(t) == [("cmaes", STAGED), ("cmaes", SIMULT), ("random", STAGED), ("random", SIMULT)]
+    assert t[("random", STAGED)]["evaluations mean (std)"] == "3.0 (0.0)"
+    assert t[("random", SIMULT)]["evaluations mean (std)"] == "1.5 (0.7)"  # 2 and 1 evaluations
+    assert t[("random", SIMULT)]["wall [s] mean (std)"] == "2.0 (0.7)"
+    # 3 step evaluations x 49 s; 1.5 square evaluations x 230 s (SPEC 6)
+    assert t[("random", STAGED)]["Simulink-equivalent [h]"] == f"{3 * 49 / 3600:.2f} (0.00)"
+    assert t[("random", SIMULT)]["Simulink-equivalent [h]"].startswith(f"{1.5 * 230 / 3600:.2f} (")
+    assert t[("random", STAGED)]["paper evaluations"] == "613.25 (167.41)"  # SPEC 6.4
+
+
+def test_performance_table(runs):
+    t = _rows(T.performance_table(runs))
+    assert (t[0]["optimizer"], t[0]["gains"], t[0]["ln eTxIAE median"]) == ("-", "manual", "157.00")
+    assert t[0]["paper completion [s]"] == 158.9  # SPEC 6.1
+    by = {(r["optimizer"], r["gains"]): r for r in t[1:]}
+    rs = by[("random", "staged")]
+    assert (rs["runs"], rs["ln eTxIAE median"], rs["not completing"]) == (2, "90.00", 1)
+    assert rs["completion [s] mean (std)"] == "50.00 (0.00)"  # only the completing run
+    m, s = np.mean([E(60), E(120)]), np.std([E(60), E(120)], ddof=1)
+    assert rs["eTxIAE mean (std)"] == f"{m:.4g} ({s:.4g})"
+    assert by[("cmaes", "simultaneous")]["not completing"] == 1
+
+
+def test_score_table_normalises_between_best_and_random_median(runs):
+    t = {(r["plan"], r["stage"]): r for r in _rows(T.score_table(runs))}
+    roll = t[(STAGED, "roll")]  # best 2.0, random median 3.0: random (0 + 2)/2, cmaes (0.1 + 1)/2
+    assert (roll["best found"], roll["random median"], roll["random"], roll["cmaes"]) == ("2", "3", "1.000", "0.550")
+    sq = t[(SIMULT, "square")]  # on ln cost: best 80, random median 85
+    assert (sq["best found"], sq["random median"], sq["random"], sq["cmaes"]) == ("ln 80.00", "ln 85.00", "1.000",
+                                                                                   "1.500")
+
+
+def test_winrate_matrix(runs):
+    opts, rate = T.winrate(runs)
+    assert opts == ["cmaes", "random"]
+    # random beats cmaes on (roll, 0) and (square, 0), loses (roll, 1), ties (square, 1): 2.5 / 4
+    assert rate[1, 0] == pytest.approx(0.625) and rate[0, 1] == pytest.approx(0.375)
+    assert np.isnan(rate[0, 0]) and np.isnan(rate[1, 1])
+
+
+def test_target_table_success_with_wilson_and_censored_median(runs):
+    t = {(r["stage"], r["optimizer"]): r for r in _rows(T.target_table(runs))}
+    # roll: random reaches at evaluation 3 on seed 0 and never on seed 1 (budget 3)
+    r = t[("roll", "random")]
+    assert (r["threshold"], r["budget"], r["runs"]) == ("2.14", 3, 2)
+    assert r["reached [95% CI]"] == _rate(1, 2)
+    assert r["median evals to threshold"] == ">3"  # the upper middle of 2 runs is censored
+    assert r["median 95% CI"] == "[3.0, >3]"
+    assert t[("square", "cmaes")]["threshold"] == "6e+21"
+    assert t[("square", "cmaes")]["reached [95% CI]"] == _rate(0, 2)
+    assert t[("square", "cmaes")]["median 95% CI"] == "[>3, >3]"
+
+
+def test_target_table_uncensored_median():
+    recs = [make_record(STAGED, "tpe", s, c, (50.0, True, 40.0))
+            for s, c in enumerate([[1.0], [3.0, 2.0], [3.0, 3.0, 2.0]])]
+    (row,) = _rows(T.target_table(load_runs(recs)))
+    assert row["reached [95% CI]"] == _rate(3, 3)
+    assert row["median evals to threshold"] == "2.0"
+
+
+def test_success_and_paper_hits_tables(runs):
+    t = {(r["optimizer"], r["plan"]): r for r in _rows(T.success_table(runs))}
+    assert t[("random", STAGED)]["stage thresholds reached [95% CI]"] == _rate(1, 2)
+    assert t[("random", STAGED)]["runs reaching every threshold [95% CI]"] == _rate(1, 2)
+    assert t[("cmaes", SIMULT)]["runs reaching every threshold [95% CI]"] == _rate(0, 2)
+    hits = _rows(T.paper_hits_table(runs))
+    # the recorded MATLAB runs (SPEC 6.1, 6.2): attitude 6 of 12, position 4 of 12, square 1 of 4
+    assert hits[0]["attitude reached [95% CI]"] == _rate(6, 12)
+    assert hits[0]["position reached [95% CI]"] == _rate(4, 12)
+    assert hits[0]["square reached [95% CI]"] == _rate(1, 4)
+    by = {r["optimizer"]: r for r in hits[1:]}
+    assert by["random"]["attitude reached [95% CI]"] == _rate(1, 2)  # roll only
+    assert by["random"]["position reached [95% CI]"] == "-"
+
+
+def test_anytime_table_at_equal_evaluations(runs):
+    t = {(r["stage"], r["evaluations"], r["optimizer"]): r for r in _rows(T.anytime_table(runs))}
+    assert {k[1] for k in t} == {3}  # counts within the budget of 3, and the budget
+    assert t[("roll", 3, "random")]["median best so far"] == "3"  # best [2, 4]
+    assert t[("roll", 3, "cmaes")]["median best so far"] == "2.55"  # best [2.1, 3.0]
+    assert t[("square", 3, "random")]["median best so far"] == "85"  # [100, 90] held at 90; [80]
+    assert t[("square", 3, "random")]["scale"] == "ln eTxIAE"
+    assert t[("roll", 3, "random")]["95% CI"] == "[2, 4]"
+
+
+def test_profile_tables_over_the_stage_problems(runs):
+    problems, solvers, left_out = T.profile_problems(runs)
+    assert solvers == ["cmaes", "random"] and left_out == 0
+    assert [p.name for p in problems] == [f"{SIMULT}/square/seed0", f"{SIMULT}/square/seed1",
+                                          f"{STAGED}/roll/seed0", f"{STAGED}/roll/seed1"]
+    (dh, drows), (ph, prows), times = T.profile_tables(runs)
+    # by hand, tau = 0.1: square 0 (f0 97.5, f_L 90) random at 2; square 1 both at 1;
+    # roll 0 (f0 3.55, f_L 2) cmaes at 1, random at 3; roll 1 (f0 3.75, f_L 3) cmaes at 2
+    assert times[0.1].tolist() == [[np.inf, 2], [1, 1], [1, 3], [2, np.inf]]
+    d = {(r[0], r[1]): r[2:] for r in drows}
+    assert d[("0.1", 1)] == ["0.75", "0.75"]  # within d + 1 = 4 evaluations
+    p = {(r[0], r[1]): r[2:] for r in prows}
+    assert p[("0.1", 1)] == ["0.75", "0.50"] and p[("0.1", 4)] == ["0.75", "0.75"]
+
+
+def test_profile_problems_leave_out_incomplete_cells(runs):
+    extra = make_record(STAGED, "tpe", 0, [1.0], (50.0, True, 40.0))
+    problems, solvers, left_out = T.profile_problems(load_runs([*records(), extra]))
+    assert solvers == ["tpe", "cmaes", "random"]
+    assert [p.name for p in problems] == [f"{STAGED}/roll/seed0"] and left_out == 3
+
+
+def test_plan_comparison_rank_sum_on_closing_cost(runs):
+    t = {r["optimizer"]: r for r in _rows(T.plan_comparison_table(runs))}
+    # cmaes: staged [70, 80] all below simultaneous [110, 130]: exact two-sided p = 2 / C(4, 2)
+    c = t["cmaes"]
+    assert (c["U"], c["staged median ln eTxIAE"], c["simult. median ln eTxIAE"]) == ("0", "75.00", "120.00")
+    assert float(c["p-value"]) == pytest.approx(2 / 6, abs=1e-3)
+    assert c["P(staged better) [95% CI]"].startswith("1.00 ")
+    assert c["shift (staged - simult.) [95% CI]"].startswith("-45.00 ")
+    # random: staged [60, 120] against [90, 100]: half the pairs each way
+    r = t["random"]
+    assert r["P(staged better) [95% CI]"].startswith("0.50 ") and float(r["p-value"]) == pytest.approx(1.0)
+    assert r["evaluations used (median staged / simult.)"] == "3 / 2"
