@@ -8,12 +8,21 @@ import warnings
 import numpy as np
 import pytest
 from scipy.spatial.distance import cdist
+from threadpoolctl import threadpool_limits
 
 import tuners
 from tests.tuners.conftest import drive, quadratic, synthetic_context
 from tuners.backends.gp_bo import GPBO
-from tuners.gp.hyper import Hyper, fit_hyper
+from tuners.gp.hyper import Hyper, fit_hyper, log_marginal_likelihood
 from tuners.gp.posterior import Posterior, expected_improvement, expected_improvement_grad, matern52
+
+
+@pytest.fixture(autouse=True)
+def _one_blas_thread():
+    """One BLAS thread, as tuners.run_stage runs every backend (small matrices: threads only wait)."""
+    with threadpool_limits(limits=1):
+        yield
+
 
 # --------------------------------------------------------------------------- reference algebra
 
@@ -185,6 +194,23 @@ def test_fit_hyper_finds_a_smooth_signal_and_respects_the_noise_floor():
     assert hn.noise_var > 0.5  # pure noise is mostly explained as noise
 
 
+@pytest.mark.parametrize("n, d", [(20, 2), (80, 6)])
+def test_log_marginal_likelihood_and_gradient_match_scikit_learn(n, d):
+    from sklearn.gaussian_process import GaussianProcessRegressor
+    from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
+
+    rng = np.random.default_rng(n)
+    x = rng.random((n, d))
+    y = np.sin(3 * x).sum(1) + 0.05 * rng.standard_normal(n)
+    y = (y - y.mean()) / y.std()
+    kernel = ConstantKernel(1.7) * Matern(length_scale=rng.uniform(0.1, 3.0, d), nu=2.5) + WhiteKernel(0.02)
+    gpr = GaussianProcessRegressor(kernel, optimizer=None).fit(x, y)
+    ref, ref_grad = gpr.log_marginal_likelihood(gpr.kernel_.theta, eval_gradient=True)
+    lml, grad = log_marginal_likelihood(gpr.kernel_.theta, x, y)
+    assert lml == pytest.approx(ref, rel=1e-10)
+    np.testing.assert_allclose(grad, ref_grad, rtol=1e-8, atol=1e-8 * np.abs(ref_grad).max())
+
+
 def test_warm_started_fit_is_not_much_worse_than_a_cold_one():
     rng = np.random.default_rng(3)
     x = rng.random((60, 3))
@@ -289,7 +315,22 @@ def test_plus_rule_divides_length_scales_by_iteration_then_by_ten():
     for j, (ls, _, _, _) in enumerate(calls[1:], start=1):
         np.testing.assert_allclose(ls, ls0 / (n * 10.0 ** (j - 1)), rtol=1e-12)
     np.testing.assert_array_equal(x, calls[-1][3])
-    assert opt.stats == {"iterations": 1, "refits": 1, "plus_fired": 1, "plus_retries": 3, "plus_gave_up": 0}
+    assert opt.stats == {
+        "iterations": 1,
+        "refits": 1,
+        "fresh_fits": 1,
+        "plus_fired": 1,
+        "plus_retries": 3,
+        "plus_gave_up": 0,
+    }
+
+
+def test_plus_rule_does_not_fire_when_the_latent_std_clears_the_threshold():
+    opt = _smooth_gpbo()
+    calls = _scripted(opt, ["ok"])
+    opt.next_point()
+    assert len(calls) == 1
+    assert opt.stats["plus_fired"] == opt.stats["plus_retries"] == 0
 
 
 def test_plus_rule_gives_up_after_five_retries_and_keeps_the_last_point():
@@ -373,31 +414,76 @@ def test_transforms_share_the_seed_points_and_then_differ():
 
 
 @pytest.mark.parametrize(
-    "option, value",
+    "option, value, error",
     [
-        ("transform", "logarithm"),
-        ("transform", None),
-        ("n_seed_points", 0),
-        ("n_seed_points", 2.5),
-        ("active_set", 5),
-        ("n_candidates", True),
-        ("n_polish", -1),
-        ("max_plus_retries", -1),
+        ("transform", "logarithm", ValueError),
+        ("transform", None, ValueError),
+        ("n_seed_points", 0, ValueError),
+        ("n_seed_points", 2.5, TypeError),
+        ("n_seed_points", "4", TypeError),
+        ("active_set", 5, ValueError),
+        ("active_set_method", "best", ValueError),
+        ("n_candidates", True, TypeError),
+        ("n_polish", -1, ValueError),
+        ("max_plus_retries", -1, ValueError),
+        ("refit", "always", ValueError),
+        ("refit_growth", 0.0, ValueError),
+        ("noise_std_floor", 1.0, ValueError),
+        ("noise_std_floor", 0.0, ValueError),
+        ("exploration_ratio", math.nan, ValueError),
+        ("exploration_ratio", -0.5, ValueError),
+        ("exploration_ratio", "0.5", TypeError),
     ],
 )
-def test_invalid_option_is_refused_by_name(option, value):
-    with pytest.raises(ValueError, match=f"'{option}'"):
+def test_invalid_option_is_refused_by_name(option, value, error):
+    with pytest.raises(error, match=f"'{option}' parameter of GPBO"):
         tuners.make_optimizer("gp-bo", context=synthetic_context(), seed=0, **{option: value})
+    with pytest.raises(error, match=f"'{option}' parameter of GPBO"):
+        GPBO.Options(**{option: value})
 
 
-@pytest.mark.parametrize("value", [math.nan, -0.5])
-def test_invalid_exploration_ratio_is_refused_by_name(value):
-    with pytest.raises(ValueError, match="exploration_ratio"):
-        tuners.make_optimizer("gp-bo", context=synthetic_context(), seed=0, exploration_ratio=value)
+def test_unknown_option_is_refused_with_a_suggestion():
+    with pytest.raises(ValueError, match=r"'noise_floor' is not an option of GPBO.*Did you mean 'noise_std_floor'"):
+        tuners.make_optimizer("gp-bo", context=synthetic_context(), seed=0, noise_floor=0.1)
 
 
-def test_active_set_caps_the_model_and_keeps_the_best_point():
+def test_defaults_are_matlab_bayesopt_s():
+    """NumSeedPoints 4, ExplorationRatio 0.5, 5 retries, GPActiveSetSize 300 drawn at random, refit every iteration."""
+    o = GPBO.Options()
+    assert (o.n_seed_points, o.exploration_ratio, o.max_plus_retries, o.active_set) == (4, 0.5, 5, 300)
+    assert (o.active_set_method, o.refit, o.transform) == ("random", "every", "none")
+    assert o.n_candidates >= 2000  # "several thousand"
+    with pytest.raises(AttributeError):
+        o.active_set = 10  # frozen
+
+
+def test_random_active_set_is_a_uniform_subset_redrawn_at_every_fit():
     opt = tuners.make_optimizer("gp-bo", context=synthetic_context(3, 60), seed=0, active_set=20, n_candidates=200)
+    u = np.random.default_rng(2).random((45, 3))
+    c = quadratic(u)
+    opt.tell(u, c, np.log(c))
+    a, b = opt._posterior(), opt._posterior()
+    assert a.x.shape == b.x.shape == (20, 3)
+    rows = {tuple(r) for r in u}
+    assert {tuple(r) for r in a.x} <= rows and {tuple(r) for r in b.x} <= rows
+    assert len({tuple(r) for r in a.x}) == 20  # without replacement
+    assert {tuple(r) for r in a.x} != {tuple(r) for r in b.x}  # a new draw for the new fit
+    assert opt.stats["refits"] == 2
+
+
+def test_schedule_refits_less_often_than_every_iteration():
+    _, sched = drive("gp-bo", 0, 50, n_candidates=300, refit="schedule")
+    _, ev = drive("gp-bo", 0, 50, n_candidates=300)
+    assert ev.stats["refits"] == ev.stats["iterations"] == 46
+    # schedule: every iteration while n < 30 (26 fits), then at n = 30, 31, ... growing by 5 %
+    assert sched.stats["iterations"] == 46 and sched.stats["refits"] < ev.stats["refits"]
+    assert sched.stats["refits"] >= 26
+
+
+def test_best_newest_active_set_caps_the_model_and_keeps_the_best_point():
+    opt = tuners.make_optimizer(
+        "gp-bo", context=synthetic_context(3, 60), seed=0, active_set=20, n_candidates=200, active_set_method="best-newest"
+    )
     u = np.random.default_rng(2).random((45, 3))
     c = quadratic(u)
     opt.tell(u, c, np.log(c))
@@ -406,3 +492,45 @@ def test_active_set_caps_the_model_and_keeps_the_best_point():
     assert any(np.array_equal(row, u[np.argmin(c)]) for row in post.x)
     v = opt.ask(1)
     assert v.shape == (1, 3) and np.all((v >= 0) & (v <= 1))
+
+
+# --------------------------------------------------------------------------- optimisation quality
+
+
+def test_gp_bo_with_a_deterministic_noise_floor_reaches_1e_3_on_the_quadratic():
+    """f(u) = sum((u - 0.3)^2) has its analytic minimum 0 at u = 0.3.
+
+    f < 1e-3 is a ball of radius 0.032 around it, 1.3e-4 of the cube: random search hits it in
+    60 evaluations with probability 0.8 %. A noiseless bowl with the noise floor of a
+    deterministic objective (0.01 std, fitrgp's default) must get there on every seed.
+    """
+    bests = [quadratic(drive("gp-bo", seed, 60, noise_std_floor=0.01, n_candidates=1000)[0]).min() for seed in range(4)]
+    assert max(bests) < 1e-3, bests
+
+
+def test_gp_bo_with_the_default_noise_floor_reaches_5e_3_on_the_quadratic():
+    """The default floor (0.1 std, deviation 1) models part of the bowl as noise, so less precision.
+
+    f < 5e-3 is a ball of radius 0.071 around the analytic optimum, 1.5e-3 of the cube: random
+    search reaches it in 60 evaluations with probability 8.5 %, on four seeds with 5e-5.
+    """
+    bests = [quadratic(drive("gp-bo", seed, 60, n_candidates=1000)[0]).min() for seed in range(4)]
+    assert max(bests) < 5e-3, bests
+
+
+def _valley(u: np.ndarray) -> np.ndarray:
+    """A narrow valley beside a cliff (the attitude stages' shape), minimum 1.0 at (0.1, 0.25, 0.5).
+
+    A plateau at 30, the valley of width ~0.1 in u0 and u1, and a cliff of 300 below u1 = 0.1.
+    """
+    u = np.atleast_2d(u)
+    r2 = ((u[:, 0] - 0.1) / 0.15) ** 2 + ((u[:, 1] - 0.25) / 0.15) ** 2 + ((u[:, 2] - 0.5) / 0.6) ** 2
+    return 1.0 + 29.0 * (1.0 - np.exp(-r2)) + 300.0 * (u[:, 1] < 0.1)
+
+
+def test_gp_bo_beats_random_search_on_a_valley_beside_a_cliff():
+    """Equal budgets (40) and seeds: gp-bo's best is lower than random search's on average."""
+    gp = [_valley(drive("gp-bo", s, 40, cost_fn=_valley, n_candidates=1000)[0]).min() for s in range(3)]
+    rs = [_valley(drive("random", s, 40, cost_fn=_valley)[0]).min() for s in range(3)]
+    assert np.mean(gp) < np.mean(rs), (gp, rs)
+    assert min(gp) < 5.0  # into the valley (the plateau is at 30)
