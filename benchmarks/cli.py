@@ -239,6 +239,7 @@ def _run(argv: Sequence[str]) -> int:
             bar.set_postfix_str(f"{s['plan']}/{s['optimizer']}/seed{s['seed']}: {rec['status']}", refresh=False)
             bar.update(1)
 
+    phase = "runs"
     try:
         with _interruptible():
             if not args.no_progress and todo:
@@ -252,16 +253,22 @@ def _run(argv: Sequence[str]) -> int:
                     bar.close()
                 if client is not None:
                     client.close()
+            phase = "report"
+            path = build_report(args.out)
     except Interrupted as exc:
+        signame = exc.args[0] if exc.args else "a signal"
+        if phase == "report":
+            print(f"\nuuv-bench: interrupted by {signame} while writing the report; every run is finished. "
+                  f"Write the report with:\n  uuv-bench report {shlex.quote(str(args.out))}", file=sys.stderr)
+            return EXIT_INTERRUPTED
         grid_status = {s.key: store.status(s.key) for s in specs}
         finished = sum(v is not None for v in grid_status.values())
         failed = sum(v == "failed" for v in grid_status.values())
         remain = len(pending(specs, store, retry_failed=not args.no_retry_failed))
-        print(f"\nuuv-bench: interrupted by {exc.args[0] if exc.args else 'a signal'}: {finished} of {len(specs)} runs "
+        print(f"\nuuv-bench: interrupted by {signame}: {finished} of {len(specs)} runs "
               f"are finished ({len(new)} in this session, {failed} failed), {remain} remain; runs in flight were "
               f"discarded. Records in {store.folder}/. Resume with:\n  {_resume_command(argv)}", file=sys.stderr)
         return EXIT_INTERRUPTED
-    path = build_report(args.out)
     failed_new = [r for r in new if r["status"] != "ok"]
     print(f"{len(new)} runs in {time.perf_counter() - t0:.1f} s ({len(failed_new)} failed); report: {path}")
     failed_all = [s for s in specs if store.status(s.key) == "failed"]
@@ -298,9 +305,13 @@ def _report(argv: Sequence[str]) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv and argv[0] == "report":
-        return _report(argv[1:])
-    return _run(argv)
+    try:
+        if argv and argv[0] == "report":
+            return _report(argv[1:])
+        return _run(argv)
+    except KeyboardInterrupt:  # before the grid started (checks, imports) or in `report`: nothing half-done
+        print("\nuuv-bench: interrupted; nothing was left half-written.", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":  # pragma: no cover
