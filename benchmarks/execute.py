@@ -45,6 +45,18 @@ def _terminate_workers(pool: ProcessPoolExecutor) -> None:
         proc.join(10)
 
 
+def _crashed_record(spec: RunSpec, exc: BaseException) -> dict[str, Any]:
+    from dataclasses import asdict
+
+    return {
+        "key": spec.key,
+        "spec": asdict(spec),
+        "status": "failed",
+        "error": f"worker process died: {type(exc).__name__}: {exc}",
+        "traceback": "",
+    }
+
+
 def pending(
     specs: Sequence[RunSpec],
     store: RecordStore,

@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 
 from benchmarks import tables as T
-from benchmarks.grid import DEFAULT_OPTIMIZERS
 from benchmarks.figures import curves_figure, ecdf_figure, profiles_figure, winrate_figure
+from benchmarks.grid import DEFAULT_OPTIMIZERS
 from benchmarks.profiles import TAUS
 from benchmarks.runs import Run, load_runs, plans_of
 from benchmarks.stats import N_BOOT
@@ -68,7 +68,8 @@ CAN_AND_CANNOT = """\
   from each optimiser's own attitude gains, so they are the same stage but not exactly the
   same function across optimisers.
 * **Staged against simultaneous**: the test compares the closing square ln eTxIAE (the
-  paper's performance measure) of the two plans at their own budgets ({budgets}): a Wilcoxon-Mann-Whitney rank-sum test, two-sided, with the
+  paper's performance measure) of the two plans at their own budgets ({budgets}): a
+  Wilcoxon-Mann-Whitney rank-sum test, two-sided, with the
   probability that a staged run beats a simultaneous one and the shift of medians, each with a
   seeded bootstrap interval. This test can fail: the staged plan has the smaller budget, so a
   simultaneous plan that tunes better shows as P < 0.5 and a positive shift. It cannot say

@@ -18,8 +18,8 @@ import numpy as np
 from benchmarks.profiles import TAUS, Problem, data_profile, performance_profile, solve_times
 from benchmarks.runs import PLAN_LABEL, Run, optimizers_of, plans_of, stage_order, stage_problems
 from benchmarks.stats import (
-    bootstrap_interval,
     best_so_far_at,
+    bootstrap_interval,
     censored_median,
     censored_median_interval,
     rank_sum,

@@ -35,6 +35,22 @@ class Factory:
         pass
 
 
+class Dies:
+    """Kills its process in ``ask`` (as a segfault would): the pool breaks, the run is recorded as failed."""
+
+    def __init__(self, *, context, seed: int, **options) -> None:
+        pass
+
+    def ask(self, n: int) -> np.ndarray:
+        os._exit(3)
+
+    def tell(self, x, cost, log_cost) -> None:  # pragma: no cover - never reached
+        pass
+
+    def close(self) -> None:  # pragma: no cover - never reached
+        pass
+
+
 class Flaky:
     """Fails in ``ask`` while the flag file exists, random search otherwise."""
 

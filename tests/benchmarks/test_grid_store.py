@@ -278,3 +278,15 @@ def test_run_grid_writes_every_record_and_reports_each(tmp_path, workers):
     assert [p.stem for p in record_files(tmp_path)] == sorted(s.key for s in specs)
     assert stray_files(tmp_path) == []
     assert run_grid([], store, workers=workers) == []
+
+
+def test_a_worker_that_dies_is_recorded_and_the_grid_goes_on(tmp_path):
+    dies = RunSpec("tests.benchmarks.failing_optimizer:Dies", "paper-simultaneous", 0, budget_scale=QUICK_SCALE)
+    rest = [RunSpec(FAILING, "paper-staged", s, budget_scale=QUICK_SCALE) for s in range(2)]
+    store = RecordStore(tmp_path)
+    new = run_grid([dies, *rest], store, workers=2)
+    assert sorted(r["key"] for r in new) == sorted(s.key for s in [dies, *rest])
+    rec = {r["key"]: r for r in new}
+    assert rec[dies.key]["status"] == "failed" and rec[dies.key]["error"].startswith("worker process died")
+    assert all(store.status(s.key) == "failed" for s in [dies, *rest])
+    assert stray_files(tmp_path) == []

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+
 import pytest
 
 from benchmarks.cli import main
@@ -40,7 +41,7 @@ def test_scan_moves_damaged_records_aside_numbered(tmp_path):
     store = RecordStore(tmp_path)
     path = store.write(record_for(SPEC))
     good = path.read_bytes()
-    for n in range(2):
+    for _ in range(2):
         path.write_bytes(good[: len(good) // 2])
         (d,) = store.scan().damaged
         assert d.name == path.name and "not valid JSON" in d.reason
