@@ -10,6 +10,8 @@ import traceback
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+from uuv_envs.validation import check_int, check_real
+
 __all__ = [
     "RunSpec",
     "make_grid",
@@ -51,7 +53,7 @@ def expand_optimizers(names: list[str]) -> list[str]:
     return out
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class RunSpec:
     """Configuration of one benchmark run.
 
@@ -62,12 +64,16 @@ class RunSpec:
     plan : str
         A built-in plan name or a TOML path.
     seed : int
+        Run seed, >= 0.
     budget_scale : float
-        Multiplier of every stage budget (1 = the paper's protocol).
+        Multiplier of every stage budget (1 = the paper's protocol), > 0.
     options : dict
-        Backend options.
+        Backend options (JSON-able).
     closing_cap_s : float
-        Cap of the closing square evaluation, s.
+        Cap of the closing square evaluation, s, > 0.
+
+    Only the types and ranges are checked here; whether the names exist is checked when the run
+    starts (a record then says why it failed).
     """
 
     optimizer: str
@@ -76,6 +82,19 @@ class RunSpec:
     budget_scale: float = 1.0
     options: dict[str, Any] = field(default_factory=dict)
     closing_cap_s: float = 300.0
+
+    def __post_init__(self) -> None:
+        for name in ("optimizer", "plan"):
+            v = getattr(self, name)
+            if not isinstance(v, str):
+                raise TypeError(f"The {name!r} parameter of RunSpec must be a str. Got {v!r} instead.")
+            if not v:
+                raise ValueError(f"The {name!r} parameter of RunSpec must be a non-empty str. Got {v!r} instead.")
+        check_int(self.seed, "seed", "RunSpec", low=0)
+        check_real(self.budget_scale, "budget_scale", "RunSpec", low=0.0, low_open=True)
+        check_real(self.closing_cap_s, "closing_cap_s", "RunSpec", low=0.0, low_open=True)
+        if not isinstance(self.options, dict):
+            raise TypeError(f"The 'options' parameter of RunSpec must be a dict. Got {self.options!r} instead.")
 
     @property
     def key(self) -> str:

@@ -37,7 +37,7 @@ def _closing(label, log_cost, completed, t):
 
 
 def make_record(plan, optimizer, seed, stage_costs, tuned):
-    spec = RunSpec(optimizer, plan, seed, budget_scale=0.05)
+    spec = RunSpec(optimizer=optimizer, plan=plan, seed=seed, budget_scale=0.05)
     if plan == STAGED:
         stages = (_stage("roll", "UUVStep-roll", stage_costs, 2.14, 3, optimizer, seed),)
     else:
@@ -69,7 +69,7 @@ def records() -> list[dict]:
 
 
 def failed_record(optimizer: str = "gp-bo", plan: str = STAGED, seed: int = 0, error: str = "RuntimeError: boom") -> dict:
-    spec = RunSpec(optimizer, plan, seed, budget_scale=0.05)
+    spec = RunSpec(optimizer=optimizer, plan=plan, seed=seed, budget_scale=0.05)
     return {"key": spec.key, "spec": asdict(spec), "status": "failed", "error": error, "traceback": "..."}
 
 

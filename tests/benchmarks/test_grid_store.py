@@ -26,11 +26,11 @@ FAILING = "tests.benchmarks.failing_optimizer:Factory"
 
 # ------------------------------------------------------------------------- RunSpec.key
 def test_key_is_stable_across_instances_option_order_and_processes():
-    a = RunSpec("gp-bo", "paper-staged", 3, budget_scale=0.05, options={"a": 1, "b": [1, 2]})
-    b = RunSpec("gp-bo", "paper-staged", 3, budget_scale=0.05, options={"b": [1, 2], "a": 1})
+    a = RunSpec(optimizer="gp-bo", plan="paper-staged", seed=3, budget_scale=0.05, options={"a": 1, "b": [1, 2]})
+    b = RunSpec(optimizer="gp-bo", plan="paper-staged", seed=3, budget_scale=0.05, options={"b": [1, 2], "a": 1})
     assert a.key == b.key == a.key
     code = ("from benchmarks.grid import RunSpec;"
-            "print(RunSpec('gp-bo', 'paper-staged', 3, budget_scale=0.05, options={'b': [1, 2], 'a': 1}).key)")
+            "print(RunSpec(optimizer='gp-bo', plan='paper-staged', seed=3, budget_scale=0.05, options={'b': [1, 2], 'a': 1}).key)")
     for hashseed in ("1", "12345"):
         res = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=60,
                              env={**os.environ, "PYTHONHASHSEED": hashseed}, check=True)
@@ -39,11 +39,11 @@ def test_key_is_stable_across_instances_option_order_and_processes():
 
 def test_key_of_existing_results_does_not_change():
     """Pinned: a results folder written earlier must still be recognised (resumability across versions)."""
-    assert RunSpec("random", "paper-staged", 0, budget_scale=QUICK_SCALE).key == "paper-staged__random__seed0__2f20f63dcd"
+    assert RunSpec(optimizer="random", plan="paper-staged", seed=0, budget_scale=QUICK_SCALE).key == "paper-staged__random__seed0__2f20f63dcd"
 
 
 def test_key_differs_when_any_field_differs():
-    base = RunSpec("random", "paper-staged", 0, budget_scale=1.0, options={"x": 1}, closing_cap_s=300.0)
+    base = RunSpec(optimizer="random", plan="paper-staged", seed=0, budget_scale=1.0, options={"x": 1}, closing_cap_s=300.0)
     variants = {
         "optimizer": "cmaes",
         "plan": "paper-simultaneous",
@@ -62,16 +62,16 @@ def test_key_differs_when_any_field_differs():
     # more subtle differences
     assert dataclasses.replace(base, options={}).key != base.key
     assert dataclasses.replace(base, options={"x": 1, "y": None}).key != base.key
-    assert RunSpec("a-b", "p", 0).key != RunSpec("a/b", "p", 0).key  # same file-safe prefix, other config
-    assert RunSpec("random", "p", 1).key != RunSpec("random", "p", 11).key
+    assert RunSpec(optimizer="a-b", plan="p", seed=0).key != RunSpec(optimizer="a/b", plan="p", seed=0).key  # same file-safe prefix, other config
+    assert RunSpec(optimizer="random", plan="p", seed=1).key != RunSpec(optimizer="random", plan="p", seed=11).key
 
 
 NASTY = [
-    RunSpec("tests.benchmarks.failing_optimizer:Factory", "paper-staged", 0),
-    RunSpec("random", "/tmp/my plans/a b.toml", 2),
-    RunSpec("random", "../../etc/passwd.toml", 0),
-    RunSpec("random", "C:\\plans\\x.toml", 0),
-    RunSpec("mod:attr", "a\tb\nc|d*e?f<g>h\"i'j.toml", 7),
+    RunSpec(optimizer="tests.benchmarks.failing_optimizer:Factory", plan="paper-staged", seed=0),
+    RunSpec(optimizer="random", plan="/tmp/my plans/a b.toml", seed=2),
+    RunSpec(optimizer="random", plan="../../etc/passwd.toml", seed=0),
+    RunSpec(optimizer="random", plan="C:\\plans\\x.toml", seed=0),
+    RunSpec(optimizer="mod:attr", plan="a\tb\nc|d*e?f<g>h\"i'j.toml", seed=7),
 ]
 
 
@@ -88,7 +88,7 @@ def test_key_is_file_safe(spec, tmp_path):
 
 
 def test_key_fits_a_file_name_for_long_plan_paths(tmp_path):
-    spec = RunSpec("random", "/data/" + "nested-folder/" * 20 + "my_plan.toml", 0)
+    spec = RunSpec(optimizer="random", plan="/data/" + "nested-folder/" * 20 + "my_plan.toml", seed=0)
     assert len(spec.key.encode()) <= 255 - len(".json")
     RecordStore(tmp_path).write(record_for(spec))
     assert RecordStore(tmp_path).status(spec.key) == "ok"
@@ -128,7 +128,7 @@ def test_pending_skips_ok_and_optionally_failed(tmp_path):
 # ------------------------------------------------------------------------- RecordStore
 def test_write_then_read_back(tmp_path):
     store = RecordStore(tmp_path / "root")
-    spec0, spec1 = RunSpec("random", "paper-staged", 0), RunSpec("random", "paper-staged", 1)
+    spec0, spec1 = RunSpec(optimizer="random", plan="paper-staged", seed=0), RunSpec(optimizer="random", plan="paper-staged", seed=1)
     rec = record_for(spec1)
     path = store.write(rec)
     assert path == tmp_path / "root" / "records" / f"{spec1.key}.json"
@@ -143,7 +143,7 @@ def test_write_then_read_back(tmp_path):
 
 def test_records_skips_temp_and_corrupt_files_without_moving_them(tmp_path):
     store = RecordStore(tmp_path)
-    spec = RunSpec("random", "paper-staged", 0)
+    spec = RunSpec(optimizer="random", plan="paper-staged", seed=0)
     store.write(record_for(spec))
     (store.folder / ".b-123.tmp").write_text('{"key": "b", "st')  # a temp file left by a kill
     (store.folder / "c.json").write_text('{"key": "c", "st')  # a truncated file
@@ -236,13 +236,12 @@ def test_ensure_writable(tmp_path):
 @pytest.mark.parametrize(
     ("spec", "error"),
     [
-        (RunSpec("random", "no-such-plan", 0), "ValueError: The 'plan' parameter"),
-        (RunSpec("no-such-optimizer", "paper-staged", 0), "ValueError: The 'optimizer' parameter"),
-        (RunSpec("random", "paper-staged", 0, budget_scale=-1.0), "ValueError"),
-        (RunSpec("random", "paper-simultaneous", 0, budget_scale=QUICK_SCALE, options={"bogus": 1}), ""),
-        (RunSpec(FAILING, "paper-staged", 0, budget_scale=QUICK_SCALE), f"DeliberateError: {MESSAGE}"),
+        (RunSpec(optimizer="random", plan="no-such-plan", seed=0), "ValueError: The 'plan' parameter"),
+        (RunSpec(optimizer="no-such-optimizer", plan="paper-staged", seed=0), "ValueError: The 'optimizer' parameter"),
+        (RunSpec(optimizer="random", plan="paper-simultaneous", seed=0, budget_scale=QUICK_SCALE, options={"bogus": 1}), ""),
+        (RunSpec(optimizer=FAILING, plan="paper-staged", seed=0, budget_scale=QUICK_SCALE), f"DeliberateError: {MESSAGE}"),
     ],
-    ids=["plan", "optimizer", "budget-scale", "options", "user-factory"],
+    ids=["plan", "optimizer", "options", "user-factory"],
 )
 def test_run_one_returns_failed_record_instead_of_raising(spec, error):
     rec = run_one(spec)
@@ -259,7 +258,7 @@ def test_run_one_returns_failed_record_instead_of_raising(spec, error):
 
 
 def test_run_one_in_process_matches_the_pool(quick_pool):
-    spec = RunSpec("random", "paper-staged", 1, budget_scale=QUICK_SCALE)
+    spec = RunSpec(optimizer="random", plan="paper-staged", seed=1, budget_scale=QUICK_SCALE)
     rec = json.loads(json.dumps(run_one(spec)))  # as stored (tuples become lists)
     assert rec["status"] == "ok"
     assert outcome(rec) == outcome(quick_pool["records"][spec.key])
@@ -268,7 +267,7 @@ def test_run_one_in_process_matches_the_pool(quick_pool):
 # ------------------------------------------------------------------------- run_grid
 @pytest.mark.parametrize("workers", [1, 2])
 def test_run_grid_writes_every_record_and_reports_each(tmp_path, workers):
-    specs = [RunSpec(FAILING, "paper-staged", s, budget_scale=QUICK_SCALE) for s in range(3)]
+    specs = [RunSpec(optimizer=FAILING, plan="paper-staged", seed=s, budget_scale=QUICK_SCALE) for s in range(3)]
     store = RecordStore(tmp_path)
     seen = []
     new = run_grid(specs, store, workers=workers, on_record=lambda r: seen.append((r["key"], store.status(r["key"]))))
@@ -281,8 +280,8 @@ def test_run_grid_writes_every_record_and_reports_each(tmp_path, workers):
 
 
 def test_a_worker_that_dies_is_recorded_and_the_grid_goes_on(tmp_path):
-    dies = RunSpec("tests.benchmarks.failing_optimizer:Dies", "paper-simultaneous", 0, budget_scale=QUICK_SCALE)
-    rest = [RunSpec(FAILING, "paper-staged", s, budget_scale=QUICK_SCALE) for s in range(2)]
+    dies = RunSpec(optimizer="tests.benchmarks.failing_optimizer:Dies", plan="paper-simultaneous", seed=0, budget_scale=QUICK_SCALE)
+    rest = [RunSpec(optimizer=FAILING, plan="paper-staged", seed=s, budget_scale=QUICK_SCALE) for s in range(2)]
     store = RecordStore(tmp_path)
     new = run_grid([dies, *rest], store, workers=2)
     assert sorted(r["key"] for r in new) == sorted(s.key for s in [dies, *rest])
@@ -290,3 +289,24 @@ def test_a_worker_that_dies_is_recorded_and_the_grid_goes_on(tmp_path):
     assert rec[dies.key]["status"] == "failed" and rec[dies.key]["error"].startswith("worker process died")
     assert all(store.status(s.key) == "failed" for s in [dies, *rest])
     assert stray_files(tmp_path) == []
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "exc", "text"),
+    [
+        ({"budget_scale": -1.0}, ValueError, "'budget_scale' parameter of RunSpec"),
+        ({"budget_scale": "1"}, TypeError, "'budget_scale'"),
+        ({"seed": -1}, ValueError, "'seed'"),
+        ({"seed": 1.0}, TypeError, "'seed'"),
+        ({"closing_cap_s": 0.0}, ValueError, "'closing_cap_s'"),
+        ({"options": [1]}, TypeError, "'options'"),
+        ({"optimizer": ""}, ValueError, "'optimizer'"),
+        ({"plan": None}, TypeError, "'plan'"),
+    ],
+)
+def test_run_spec_checks_types_and_ranges(kwargs, exc, text):
+    base = {"optimizer": "random", "plan": "paper-staged", "seed": 0}
+    with pytest.raises(exc, match=text):
+        RunSpec(**{**base, **kwargs})
+    with pytest.raises(TypeError):
+        RunSpec("random", "paper-staged", 0)  # keyword-only

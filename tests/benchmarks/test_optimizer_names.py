@@ -58,7 +58,7 @@ def test_all_leaves_out_names_that_cannot_load_and_says_so(capsys, monkeypatch):
 def test_a_family_member_runs_through_the_grid(tmp_path):
     plan = tmp_path / "tiny.toml"
     plan.write_text(TINY_PLAN)
-    rec = run_one(RunSpec("optuna:RandomSampler", str(plan), 0))
+    rec = run_one(RunSpec(optimizer="optuna:RandomSampler", plan=str(plan), seed=0))
     assert rec["status"] == "ok", rec.get("traceback")
     assert rec["result"]["n_evaluations"] == 4
     assert "optuna-RandomSampler" in rec["key"]

@@ -12,7 +12,7 @@ from benchmarks.store import RecordStore, check_record
 from tests.benchmarks.handmade import record_for
 from tests.benchmarks.helpers import load_records, quick_args, quick_grid
 
-SPEC = RunSpec("random", "paper-staged", 0)
+SPEC = RunSpec(optimizer="random", plan="paper-staged", seed=0)
 
 
 @pytest.mark.parametrize(
@@ -53,7 +53,7 @@ def test_scan_moves_damaged_records_aside_numbered(tmp_path):
 
 def test_report_names_damaged_records_sets_them_aside_and_leaves_them_out(tmp_path, capsys):
     store = RecordStore(tmp_path)
-    specs = [RunSpec("random", "paper-staged", s) for s in range(3)]
+    specs = [RunSpec(optimizer="random", plan="paper-staged", seed=s) for s in range(3)]
     for s in specs:
         store.write(record_for(s))
     truncated, shaped = store.path(specs[0].key), store.path(specs[1].key)
