@@ -30,7 +30,8 @@ def test_key_is_stable_across_instances_option_order_and_processes():
     b = RunSpec(optimizer="gp-bo", plan="paper-staged", seed=3, budget_scale=0.05, options={"b": [1, 2], "a": 1})
     assert a.key == b.key == a.key
     code = ("from benchmarks.grid import RunSpec;"
-            "print(RunSpec(optimizer='gp-bo', plan='paper-staged', seed=3, budget_scale=0.05, options={'b': [1, 2], 'a': 1}).key)")
+            "print(RunSpec(optimizer='gp-bo', plan='paper-staged', seed=3, budget_scale=0.05, "
+            "options={'b': [1, 2], 'a': 1}).key)")
     for hashseed in ("1", "12345"):
         res = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=60,
                              env={**os.environ, "PYTHONHASHSEED": hashseed}, check=True)
@@ -39,7 +40,8 @@ def test_key_is_stable_across_instances_option_order_and_processes():
 
 def test_key_of_existing_results_does_not_change():
     """Pinned: a results folder written earlier must still be recognised (resumability across versions)."""
-    assert RunSpec(optimizer="random", plan="paper-staged", seed=0, budget_scale=QUICK_SCALE).key == "paper-staged__random__seed0__2f20f63dcd"
+    spec = RunSpec(optimizer="random", plan="paper-staged", seed=0, budget_scale=QUICK_SCALE)
+    assert spec.key == "paper-staged__random__seed0__2f20f63dcd"
 
 
 def test_key_differs_when_any_field_differs():
@@ -62,7 +64,8 @@ def test_key_differs_when_any_field_differs():
     # more subtle differences
     assert dataclasses.replace(base, options={}).key != base.key
     assert dataclasses.replace(base, options={"x": 1, "y": None}).key != base.key
-    assert RunSpec(optimizer="a-b", plan="p", seed=0).key != RunSpec(optimizer="a/b", plan="p", seed=0).key  # same file-safe prefix, other config
+    # same file-safe prefix, other config
+    assert RunSpec(optimizer="a-b", plan="p", seed=0).key != RunSpec(optimizer="a/b", plan="p", seed=0).key
     assert RunSpec(optimizer="random", plan="p", seed=1).key != RunSpec(optimizer="random", plan="p", seed=11).key
 
 
@@ -128,7 +131,7 @@ def test_pending_skips_ok_and_optionally_failed(tmp_path):
 # ------------------------------------------------------------------------- RecordStore
 def test_write_then_read_back(tmp_path):
     store = RecordStore(tmp_path / "root")
-    spec0, spec1 = RunSpec(optimizer="random", plan="paper-staged", seed=0), RunSpec(optimizer="random", plan="paper-staged", seed=1)
+    spec0, spec1 = (RunSpec(optimizer="random", plan="paper-staged", seed=s) for s in (0, 1))
     rec = record_for(spec1)
     path = store.write(rec)
     assert path == tmp_path / "root" / "records" / f"{spec1.key}.json"
@@ -280,7 +283,8 @@ def test_run_grid_writes_every_record_and_reports_each(tmp_path, workers):
 
 
 def test_a_worker_that_dies_is_recorded_and_the_grid_goes_on(tmp_path):
-    dies = RunSpec(optimizer="tests.benchmarks.failing_optimizer:Dies", plan="paper-simultaneous", seed=0, budget_scale=QUICK_SCALE)
+    dies = RunSpec(optimizer="tests.benchmarks.failing_optimizer:Dies", plan="paper-simultaneous", seed=0,
+                   budget_scale=QUICK_SCALE)
     rest = [RunSpec(optimizer=FAILING, plan="paper-staged", seed=s, budget_scale=QUICK_SCALE) for s in range(2)]
     store = RecordStore(tmp_path)
     new = run_grid([dies, *rest], store, workers=2)
