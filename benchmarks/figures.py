@@ -168,5 +168,6 @@ def profiles_figure(times: dict[float, np.ndarray], dims: Sequence[int], solvers
         ax.set_ylabel("share of problems")
         ax.set_title(f"performance profile, tau = {tau:g}")
         ax.grid(alpha=0.3)
+        _plain_log_ticks(ax)
     fig.suptitle(f"Moré-Wild profiles over {n_p} stage problems (plan x stage x seed)")
     return fig
