@@ -1,13 +1,22 @@
-"""Optimiser overhead per iteration of ``gp-bo`` at n observations in 18-D, against Optuna's GPSampler.
+"""Optimiser overhead per iteration of the GP-based backends at n observations, in 3-D and 18-D.
 
-Run ``python -m benchmarks.gp_overhead``. Both samplers are given the same ``n`` (default
-1000) evaluated points of the real 18-gain problem (``UUVSquare``, log eTxIAE, gains uniform in
-the paper's box), then each proposes points one at a time; every proposal is evaluated and
-told before the next. The time per iteration is everything but the simulation: for ``gp-bo``
-the hyperparameter refits (on their schedule), the posterior, the lowest-mean search, the EI
-maximisation and the plus rule; for GPSampler its ``ask`` (refit on all trials plus logEI
-optimisation; it needs torch, the ``rl`` extra, and uses greenlet, in the ``dev`` extra, for its
-parallel L-BFGS). Prints medians (and means) and their ratio.
+Run ``python -m benchmarks.gp_overhead``. Two cases on the real problems: the roll step stage
+(3-D, IAE, the paper's box, other loops 0) with ``--n3`` = 200 points, and the square path (18-D,
+log eTxIAE) with ``--n`` = 1000 points, gains uniform in the paper's box. Each backend is told
+the same ``n`` evaluated points, then proposes points one at a time; every proposal is evaluated
+and told before the next. The time per iteration is everything but the simulation (``ask`` plus
+``tell``: for ``gp-bo`` the hyperparameter refit, the posterior, the lowest-mean search, the EI
+maximisation and the plus rule). Backends, all in the same run:
+
+* ``gp-bo`` in both refit modes (``refit="every"``, the default, and ``"schedule"``), told the
+  cost in 3-D and (``transform="log"``) the log cost in 18-D;
+* ``bo`` (skipped with a note when :mod:`tuners.backends.bo` does not import);
+* ``botorch`` (skipped without torch and botorch);
+* Optuna's ``GPSampler`` (needs torch; greenlet for its parallel L-BFGS), told the log cost.
+
+Prints one table (median, and mean including the refits and the first cold fit, in ms) and
+optionally writes it to JSON. Set ``OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1``; BLAS and torch run
+on one thread here.
 """
 
 from __future__ import annotations
@@ -15,111 +24,226 @@ from __future__ import annotations
 import argparse
 import json
 import time
+import types
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from uuv_envs import GAIN_LABELS, SEARCH_BOX, SquareTask, simulate_batch
+from uuv_envs import SEARCH_BOX, SquareTask, StepTask, simulate_batch
+
+#: The roll loop's slots in the 18 gains (x, y, z, roll, pitch, yaw; kp, ki, kd each).
+_ROLL = slice(9, 12)
 
 
-class _Ctx:
-    def __init__(self, dim: int) -> None:
-        self.dim = dim
+class _Problem:
+    """A case: its dimension, evaluation function and the n bulk points."""
+
+    def __init__(self, name: str, dim: int, n: int, seed: int) -> None:
+        self.name, self.dim, self.n = name, dim, n
+        rng = np.random.default_rng(seed)
+        self.u = rng.random((n, dim))
+        self.cost, self.log_cost = self.evaluate(self.u)
+
+    def evaluate(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        u = np.atleast_2d(u)
+        if self.dim == 18:
+            lo, hi = SEARCH_BOX[:, 0], SEARCH_BOX[:, 1]
+            b = simulate_batch(lo + (hi - lo) * u, SquareTask())
+        else:
+            lo, hi = SEARCH_BOX[_ROLL, 0], SEARCH_BOX[_ROLL, 1]
+            g = np.zeros((len(u), 18))
+            g[:, _ROLL] = lo + (hi - lo) * u
+            b = simulate_batch(g, StepTask(dof="roll"))
+        return np.asarray(b.cost, float), np.asarray(b.log_cost, float)
+
+    def context(self) -> types.SimpleNamespace:
+        from tuners import SearchSpace
+
+        names = tuple(f"g{i}" for i in range(self.dim))
+        return types.SimpleNamespace(
+            dim=self.dim,
+            budget=self.n + 1000,
+            observation=np.zeros(18),
+            log_reward=self.dim == 18,
+            space=SearchSpace(names=names, low=(0.0,) * self.dim, high=(1.0,) * self.dim),
+        )
 
 
-def _problem(n: int, seed: int):
-    rng = np.random.default_rng(seed)
-    u = rng.random((n, 18))
-    lo, hi = SEARCH_BOX[:, 0], SEARCH_BOX[:, 1]
-    b = simulate_batch(lo + (hi - lo) * u, SquareTask())
-    return u, b.cost, b.log_cost
-
-def _evaluate(u: np.ndarray):
-    lo, hi = SEARCH_BOX[:, 0], SEARCH_BOX[:, 1]
-    b = simulate_batch(lo + (hi - lo) * u[None, :], SquareTask())
-    return b.cost, b.log_cost
-
-
-def time_gp_bo(u, cost, log_cost, iterations: int, seed: int) -> list[float]:
-    from tuners.backends.gp_bo import GPBO
-
-    opt = GPBO(context=_Ctx(18), seed=seed, transform="log")
-    opt.tell(u, cost, log_cost)
+def time_optimizer(make: Callable[[], object], prob: _Problem, iterations: int) -> list[float]:
+    """Seconds of ask + tell per iteration of a tuners backend, after telling the bulk points."""
+    opt = make()
+    opt.tell(prob.u, prob.cost, prob.log_cost)
     times = []
-    for _ in range(iterations):
-        t0 = time.perf_counter()
-        x = opt.ask(1)
-        times.append(time.perf_counter() - t0)
-        c, lc = _evaluate(x[0])
-        t0 = time.perf_counter()
-        opt.tell(x, c, lc)
-        times[-1] += time.perf_counter() - t0
+    try:
+        for _ in range(iterations):
+            t0 = time.perf_counter()
+            x = opt.ask(1)
+            times.append(time.perf_counter() - t0)
+            c, lc = prob.evaluate(x)
+            t0 = time.perf_counter()
+            opt.tell(x, c, lc)
+            times[-1] += time.perf_counter() - t0
+    finally:
+        opt.close()
     return times
 
 
-def time_optuna_gp(u, log_cost, iterations: int, seed: int) -> list[float]:
+def time_optuna_gp(prob: _Problem, iterations: int, seed: int) -> list[float]:
+    """Seconds of ask + tell per trial of Optuna's GPSampler, told the log cost."""
     import optuna
     from optuna.distributions import FloatDistribution
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    dists = {k: FloatDistribution(0.0, 1.0) for k in GAIN_LABELS}
+    names = [f"g{i}" for i in range(prob.dim)]
+    dists = {k: FloatDistribution(0.0, 1.0) for k in names}
     study = optuna.create_study(direction="minimize", sampler=optuna.samplers.GPSampler(seed=seed))
     study.add_trials(
-        [optuna.trial.create_trial(params=dict(zip(GAIN_LABELS, map(float, row))), distributions=dists, value=float(v))
-         for row, v in zip(u, log_cost)]
+        [
+            optuna.trial.create_trial(params=dict(zip(names, map(float, row))), distributions=dists, value=float(v))
+            for row, v in zip(prob.u, prob.log_cost)
+        ]
     )
     times = []
     for _ in range(iterations):
         t0 = time.perf_counter()
         trial = study.ask(dists)
         times.append(time.perf_counter() - t0)
-        x = np.array([trial.params[k] for k in GAIN_LABELS])
-        _, lc = _evaluate(x)
+        x = np.array([trial.params[k] for k in names])
+        _, lc = prob.evaluate(x)
         t0 = time.perf_counter()
         study.tell(trial, float(lc[0]))
         times[-1] += time.perf_counter() - t0
     return times
 
 
+def _backends(prob: _Problem, seed: int, args) -> list[tuple[str, Callable[[], list[float]] | None, str]]:
+    """(label, timing thunk or None, note) per backend."""
+    from tuners import make_optimizer, optimizer_names
+
+    ctx = prob.context()
+    gp_opts = {"transform": "log"} if prob.dim == 18 else {}
+    rows: list[tuple[str, Callable[[], list[float]] | None, str]] = []
+    for mode in ("every", "schedule"):
+        opts = {**gp_opts, "refit": mode}
+        rows.append(
+            (
+                f"gp-bo (refit={mode})",
+                lambda opts=opts: time_optimizer(
+                    lambda: make_optimizer("gp-bo", context=ctx, seed=seed, **opts), prob, args.iterations
+                ),
+                "",
+            )
+        )
+    try:
+        import tuners.backends.bo  # noqa: F401
+
+        rows.append(
+            ("bo", lambda: time_optimizer(lambda: make_optimizer("bo", context=ctx, seed=seed), prob, args.iterations), "")
+        )
+    except ImportError as exc:
+        rows.append(("bo", None, f"skipped: tuners.backends.bo does not import ({exc})"))
+    if args.botorch_iterations == 0:
+        rows.append(("botorch", None, "skipped (--botorch-iterations 0)"))
+    else:
+        try:
+            # the backend imports these lazily at its first iteration: import them untimed
+            import botorch.acquisition.logei  # noqa: F401
+            import botorch.fit  # noqa: F401
+            import botorch.models  # noqa: F401
+            import botorch.optim  # noqa: F401
+            import gpytorch.mlls  # noqa: F401
+
+            if "botorch" not in optimizer_names():
+                from tuners import register_optimizer
+
+                register_optimizer("botorch", "tuners.backends.botorch_backend:BoTorch", overwrite=True)
+            rows.append(
+                (
+                    "botorch",
+                    lambda: time_optimizer(
+                        lambda: make_optimizer("botorch", context=ctx, seed=seed), prob, args.botorch_iterations
+                    ),
+                    "",
+                )
+            )
+        except ImportError:
+            rows.append(("botorch", None, "skipped: torch/botorch not installed"))
+    if args.optuna_iterations == 0:
+        rows.append(("optuna GPSampler", None, "skipped (--optuna-iterations 0)"))
+    else:
+        try:
+            import optuna._gp.gp  # noqa: F401  (GPSampler's torch code, imported at its first ask)
+            import torch  # noqa: F401
+
+            rows.append(("optuna GPSampler", lambda: time_optuna_gp(prob, args.optuna_iterations, seed), ""))
+        except ImportError:
+            rows.append(("optuna GPSampler", None, "skipped: torch not installed"))
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.gp_overhead", description=__doc__.splitlines()[0])
-    parser.add_argument("--n", type=int, default=1000, help="observations before timing (default 1000)")
-    parser.add_argument("--iterations", type=int, default=40, help="timed gp-bo iterations (default 40)")
+    parser.add_argument("--n", type=int, default=1000, help="observations before timing, 18-D square case (default 1000)")
+    parser.add_argument("--n3", type=int, default=200, help="observations before timing, 3-D roll case (default 200; 0 skips)")
+    parser.add_argument("--iterations", type=int, default=40, help="timed iterations of gp-bo and bo (default 40)")
     parser.add_argument("--optuna-iterations", type=int, default=5, help="timed GPSampler iterations (default 5; 0 skips)")
+    parser.add_argument("--botorch-iterations", type=int, default=5, help="timed botorch iterations (default 5; 0 skips)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=None, help="also write the figures to this JSON file")
     args = parser.parse_args(argv)
-    if args.n < 10 or args.iterations < 1 or args.optuna_iterations < 0:
-        parser.error("--n must be >= 10, --iterations >= 1 and --optuna-iterations >= 0.")
-    u, cost, log_cost = _problem(args.n, args.seed)
+    if args.n < 10 or args.iterations < 1 or args.optuna_iterations < 0 or args.botorch_iterations < 0:
+        parser.error("--n must be >= 10, --iterations >= 1, --optuna-iterations and --botorch-iterations >= 0.")
+    if args.n3 != 0 and args.n3 < 10:
+        parser.error("--n3 must be 0 (skip) or >= 10.")
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+    except ImportError:
+        pass
+    cases = ([("roll step, 3-D", 3, args.n3)] if args.n3 else []) + [("square, 18-D", 18, args.n)]
+    results = []
     with threadpool_limits(limits=1):
-        ours = time_gp_bo(u, cost, log_cost, args.iterations, args.seed)
-        theirs = time_optuna_gp(u, log_cost, args.optuna_iterations, args.seed) if args.optuna_iterations else []
-    res = {
-        "n": args.n,
-        "dim": 18,
-        "gp_bo_ms_median": 1e3 * float(np.median(ours)),
-        "gp_bo_ms_mean": 1e3 * float(np.mean(ours)),
-        "gp_bo_ms_max": 1e3 * float(np.max(ours)),
-        "gp_bo_iterations": len(ours),
-    }
-    print(f"optimiser overhead per iteration at n = {args.n} observations, 18-D, one thread")
-    print(f"  gp-bo (EI-plus, active set 300): median {res['gp_bo_ms_median']:.1f} ms, mean {res['gp_bo_ms_mean']:.1f} ms, "
-          f"max {res['gp_bo_ms_max']:.0f} ms over {len(ours)} iterations")
-    if theirs:
-        res.update(
-            optuna_gp_ms_median=1e3 * float(np.median(theirs)),
-            optuna_gp_ms_mean=1e3 * float(np.mean(theirs)),
-            optuna_gp_iterations=len(theirs),
-            ratio_median=float(np.median(theirs) / np.median(ours)),
-        )
-        print(f"  Optuna GPSampler:              median {res['optuna_gp_ms_median']:.0f} ms over {len(theirs)} iterations")
-        print(f"  ratio (GPSampler / gp-bo, medians): {res['ratio_median']:.0f}x")
+        for name, dim, n in cases:
+            prob = _Problem(name, dim, n, args.seed)
+            for label, thunk, note in _backends(prob, args.seed, args):
+                row = {"case": name, "dim": dim, "n": n, "backend": label, "note": note}
+                if thunk is not None:
+                    t = np.asarray(thunk())
+                    row.update(
+                        iterations=len(t), ms_median=1e3 * float(np.median(t)), ms_mean=1e3 * float(np.mean(t)),
+                        ms_max=1e3 * float(np.max(t)),
+                    )
+                results.append(row)
+                _print_row(row)
+    print()
+    print("optimiser overhead per iteration (ask + tell), one thread")
+    print("| case | n | backend | iterations | median [ms] | mean [ms] | max [ms] |")
+    print("|---|---|---|---|---|---|---|")
+    for r in results:
+        if "ms_median" in r:
+            print(
+                f"| {r['case']} | {r['n']} | {r['backend']} | {r['iterations']} | {r['ms_median']:.1f} | "
+                f"{r['ms_mean']:.1f} | {r['ms_max']:.0f} |"
+            )
+        else:
+            print(f"| {r['case']} | {r['n']} | {r['backend']} | - | - | - | {r['note']} |")
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(res, indent=2))
+        args.out.write_text(json.dumps(results, indent=2))
     return 0
+
+
+def _print_row(r: dict) -> None:
+    if "ms_median" in r:
+        print(
+            f"  {r['case']}, n = {r['n']}: {r['backend']}: median {r['ms_median']:.1f} ms, mean {r['ms_mean']:.1f} ms",
+            flush=True,
+        )
+    else:
+        print(f"  {r['case']}, n = {r['n']}: {r['backend']}: {r['note']}", flush=True)
 
 
 if __name__ == "__main__":
