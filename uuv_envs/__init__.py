@@ -1,8 +1,10 @@
 """Gymnasium environments and a compiled, faithful 6-DOF VITA-1 simulator for PID auto-tuning."""
 
+from uuv_envs import validation
+from uuv_envs.episode import Episode, EpisodeBatch, StepMetrics, Trail
 from uuv_envs.gains import DOFS, GAIN_LABELS, MANUAL_GAINS, SEARCH_BOX, search_box
 from uuv_envs.params import PlantConfig, ThrusterParams, VehicleParams
-from uuv_envs.simulation import Episode, EpisodeBatch, StepMetrics, Trail, simulate, simulate_batch
+from uuv_envs.simulation import simulate, simulate_batch
 from uuv_envs.tasks import PAPER_WAYPOINTS, SquareTask, StepTask
 
 __all__ = [
@@ -24,8 +26,19 @@ __all__ = [
     "simulate",
     "simulate_batch",
     "ENV_IDS",
+    "plotting",
+    "validation",
 ]
-__version__ = "0.1.0"
+__version__ = "0.2.0"
+
+
+def __getattr__(name: str):
+    # ``uuv_envs.plotting`` without an explicit import, but matplotlib only when it is used
+    if name == "plotting":
+        import importlib
+
+        return importlib.import_module("uuv_envs.plotting")
+    raise AttributeError(f"module 'uuv_envs' has no attribute {name!r}")
 
 from uuv_envs.envs import ENV_IDS, register_envs  # noqa: E402
 

@@ -38,10 +38,10 @@ def evaluate_all(gains: np.ndarray, *, square_cap_s: float = 300.0, out: Path | 
         kwargs = {"record_trail": out is not None}
         if env_id == "UUVSquare":
             kwargs["max_duration_s"] = square_cap_s
-        env = gym.make(env_id, **kwargs)
+        env = gym.make(env_id, record_timing=True, **kwargs)
         base = env.unwrapped
         env.reset(seed=0)
-        action = gains[base._slots]
+        action = gains[base.slots]
         _, _, _, _, info = env.step(action)
         rows.append(
             {

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from uuv_envs.validation import check_choice
+
 __all__ = [
     "DOFS",
     "TERMS",
@@ -18,6 +20,8 @@ __all__ = [
     "MANUAL_GAINS",
     "dof_index",
     "loop_slice",
+    "loop_slots",
+    "gain_labels",
     "search_box",
 ]
 
@@ -48,8 +52,6 @@ MANUAL_GAINS.setflags(write=False)
 
 def dof_index(dof: str) -> int:
     """Index 0..5 of a DOF name ('x', 'y', 'z', 'roll', 'pitch', 'yaw')."""
-    from uuv_envs.validation import check_choice
-
     return DOFS.index(check_choice(dof, "dof", "uuv_envs", DOFS))
 
 
@@ -57,6 +59,16 @@ def loop_slice(dof: str) -> slice:
     """Slice of the 18-vector holding the ``[kp, ki, kd]`` of one loop."""
     i = dof_index(dof)
     return slice(3 * i, 3 * i + 3)
+
+
+def loop_slots(loops: tuple[str, ...] | list[str]) -> np.ndarray:
+    """Indices in the 18-vector of the gains of ``loops``, in the given loop order (kp, ki, kd each)."""
+    return np.concatenate([np.arange(3 * dof_index(d), 3 * dof_index(d) + 3) for d in loops]) if loops else np.zeros(0, int)
+
+
+def gain_labels(loops: tuple[str, ...] | list[str]) -> tuple[str, ...]:
+    """Labels of the gains of ``loops``, e.g. ``('kp_roll', 'ki_roll', 'kd_roll')``."""
+    return tuple(f"{t}_{d}" for d in loops for t in TERMS)
 
 
 def search_box(dofs: tuple[str, ...] = DOFS) -> np.ndarray:

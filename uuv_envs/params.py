@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import cached_property
 from typing import Literal
 
 import numpy as np
@@ -245,8 +244,8 @@ class PlantConfig:
     restoring_rotation : {"original", "exact"}
         ``"original"``: the hydrostatic vectors are rotated with the scalar factor (q0 - |qv|)
         instead of (q0^2 - |qv|^2) (SPEC 7.3; force error below 0.02 N). ``"exact"``: correct rotation.
-    derivative_filter_hz : float
-        PID derivative filter coefficient N, 1/s (SPEC 2.3).
+    derivative_filter_rate : float
+        PID derivative-filter coefficient N, a rate in 1/s (the filter pole; SPEC 2.3).
     derivative_on : {"error", "measurement"}
         The original differentiates the error, so set-point steps kick (SPEC 7.7).
     integrator_limit : float
@@ -262,7 +261,9 @@ class PlantConfig:
     command_delay : bool
         The original holds the command one extra sample (unit delay before the thrusters).
     runaway_position_m : float
-        An episode whose |x|, |y| or |z| exceeds this is stopped as ``crashed``.
+        An episode whose |x|, |y| or |z| exceeds this plus the drift of the current
+        (``|current_mps| t``) is stopped as ``crashed``, m. A vehicle carried by the current
+        with its position loops off is not a crash.
     runaway_speed : float
         An episode whose body velocity (m/s or rad/s) exceeds this in any component is ``crashed``.
     """
@@ -273,7 +274,7 @@ class PlantConfig:
     current_frame: CurrentFrame = "body"
     current_derivative: Fidelity = "original"
     restoring_rotation: Fidelity = "original"
-    derivative_filter_hz: float = 100.0
+    derivative_filter_rate: float = 100.0
     derivative_on: Literal["error", "measurement"] = "error"
     integrator_limit: float = math.inf
     angle_sequence: Literal["xyz", "zyx"] = "xyz"
@@ -296,7 +297,7 @@ class PlantConfig:
         check_choice(self.restoring_rotation, "restoring_rotation", owner, ("original", "exact"))
         check_choice(self.derivative_on, "derivative_on", owner, ("error", "measurement"))
         check_choice(self.angle_sequence, "angle_sequence", owner, ("xyz", "zyx"))
-        check_real(self.derivative_filter_hz, "derivative_filter_hz", owner, low=0.0, low_open=True)
+        check_real(self.derivative_filter_rate, "derivative_filter_rate", owner, low=0.0, low_open=True)
         check_real(self.integrator_limit, "integrator_limit", owner, low=0.0, low_open=True, allow_inf=True)
         check_real(self.control_period_s, "control_period_s", owner, low=0.0, low_open=True)
         check_real(self.runaway_position_m, "runaway_position_m", owner, low=0.0, low_open=True)
@@ -322,10 +323,3 @@ class PlantConfig:
         )
         base.update(changes)
         return cls(**base)  # type: ignore[arg-type]
-
-    @cached_property
-    def packed(self) -> np.ndarray:
-        """The configuration as the flat float64 vector the compiled kernel reads (see ``_kernel``)."""
-        from uuv_envs._kernel import pack_plant
-
-        return pack_plant(self)

@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uuv_envs.validation import check_choice, check_real, check_vector
 from uuv_envs.gains import DOFS
+from uuv_envs.validation import check_choice, check_real, check_vector
 
 __all__ = ["StepTask", "SquareTask", "Task", "PAPER_WAYPOINTS", "STEP_AMPLITUDES"]
 
@@ -40,7 +40,8 @@ class StepTask:
     t_step_s : float
         Step time, s. The sample at exactly ``t_step_s`` still carries the old reference (SPEC 2.5).
     duration_s : float
-        Episode length, s.
+        Episode length, s; greater than ``t_step_s`` (and, when simulated, by at least one control
+        period).
     """
 
     dof: str
@@ -53,8 +54,13 @@ class StepTask:
         check_choice(self.dof, "dof", owner, DOFS)
         if self.amplitude is not None:
             check_real(self.amplitude, "amplitude", owner)
+        check_real(self.t_step_s, "t_step_s", owner, low=0.0)
         check_real(self.duration_s, "duration_s", owner, low=0.0, low_open=True)
-        check_real(self.t_step_s, "t_step_s", owner, low=0.0, high=self.duration_s)
+        if self.duration_s <= self.t_step_s:
+            raise ValueError(
+                f"The 'duration_s' parameter of {owner} must be greater than t_step_s = {self.t_step_s:g} s: an "
+                f"episode that ends before the step scores every gain set the same. Got {self.duration_s!r} instead."
+            )
 
     @property
     def step_size(self) -> float:

@@ -12,7 +12,16 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-__all__ = ["check_real", "check_int", "check_bool", "check_vector", "check_choice", "did_you_mean", "as_gain_array"]
+__all__ = [
+    "check_real",
+    "check_int",
+    "check_bool",
+    "check_vector",
+    "check_choice",
+    "did_you_mean",
+    "as_gain_array",
+    "as_gain_matrix",
+]
 
 
 def _range_text(low: float | None, high: float | None, low_open: bool) -> str:
@@ -159,5 +168,38 @@ def as_gain_array(value: object, labels: Sequence[str], owner: str, name: str = 
         i = int(np.flatnonzero(bad)[0])
         raise ValueError(
             f"The {name!r} of {owner} must hold finite gains. Got {arr[i]!r} for {labels[i]!r} (index {i}) instead."
+        )
+    return arr
+
+
+def as_gain_matrix(
+    value: object, labels: Sequence[str], owner: str, name: str = "gains", *, rows: int | None = None
+) -> np.ndarray:
+    """Convert ``value`` to a C-contiguous float64 array of shape (m, ``len(labels)``) of finite gains.
+
+    The batch form of :func:`as_gain_array`: the same types are refused, and a bad entry is
+    named by its label and row. ``rows`` fixes m.
+    """
+    n = len(labels)
+    expected = f"an array of shape ({'m' if rows is None else rows}, {n}) of finite real gains"
+    if isinstance(value, (str, bytes)):
+        raise TypeError(f"The {name!r} parameter of {owner} must be {expected}. Got {value!r} instead.")
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"The {name!r} parameter of {owner} must be {expected}. Got {value!r} instead.") from None
+    if raw.dtype.kind not in "iuf":
+        raise TypeError(f"The {name!r} parameter of {owner} must be {expected}. Got elements of dtype {raw.dtype} instead.")
+    arr = np.array(raw, dtype=np.float64, ndmin=2, order="C")
+    if arr.ndim != 2 or arr.shape[1] != n or (rows is not None and arr.shape[0] != rows):
+        raise ValueError(
+            f"The {name!r} parameter of {owner} must be {expected}. Got an array of shape {np.shape(value)} instead."
+        )
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        r, c = np.argwhere(bad)[0]
+        raise ValueError(
+            f"The {name!r} parameter of {owner} must hold finite gains. "
+            f"Got {arr[r, c]!r} for {labels[c]!r} in row {r} instead."
         )
     return arr

@@ -18,7 +18,7 @@ pytestmark = pytest.mark.filterwarnings("ignore:.*we recommend using a symmetric
 
 STEP_INFO_KEYS = {
     "cost", "log_cost", "completed", "completion_time", "crashed", "duration", "thrust_effort", "path_iae",
-    "waypoints_reached", "switch_times", "wall_time", "gains",
+    "waypoints_reached", "switch_times", "gains",
     "overshoot", "rise_time", "settling_time", "steady_state_error", "peak",
 }  # fmt: skip
 SQUARE_INFO_KEYS = STEP_INFO_KEYS - {"overshoot", "rise_time", "settling_time", "steady_state_error", "peak"}
@@ -101,7 +101,16 @@ def test_step_env_episode(dof):
     assert info["cost"] == ep.cost and info["log_cost"] == ep.log_cost
     assert info["completed"] and not info["crashed"] and info["duration"] == 20.0 == info["completion_time"]
     assert info["switch_times"].shape == (0,) and info["waypoints_reached"] == 0
-    assert info["wall_time"] > 0
+    assert "wall_time" not in info  # timing is opt-in: two runs of the same gains give equal infos
+
+
+def test_timing_is_opt_in():
+    env = gym.make("UUVStep-yaw", record_timing=True)
+    env.reset(seed=0)
+    info = env.step(MANUAL_GAINS[15:18])[4]
+    assert set(info) == STEP_INFO_KEYS | {"wall_time"} and info["wall_time"] > 0
+    with pytest.raises(TypeError, match="'record_timing'"):
+        gym.make("UUVStep-yaw", record_timing="yes")
 
 
 def test_square_env_episode():
@@ -139,7 +148,7 @@ def test_repeated_steps_are_identical_and_independent():
     assert first[1] == again[1]
     assert first[4].keys() == again[4].keys()
     for k, v in first[4].items():
-        assert np.array_equal(v, again[4][k]) or k == "wall_time", k
+        assert np.array_equal(v, again[4][k]), k
 
 
 def test_actions_outside_the_box_are_simulated():
@@ -156,7 +165,9 @@ def test_record_trail_and_render():
     tr = info["trail"]
     assert isinstance(tr, Trail) and tr.measurement.shape == (8001, 6)
     assert env.render() is None  # no render mode
-    assert "trail" not in gym.make("UUVStep-z").unwrapped.step(MANUAL_GAINS[6:9])[4]
+    plain = gym.make("UUVStep-z").unwrapped
+    plain.reset()
+    assert "trail" not in plain.step(MANUAL_GAINS[6:9])[4]
 
     env = gym.make("UUVSquare", render_mode="rgb_array", max_duration_s=5.0)
     env.reset()
@@ -217,3 +228,29 @@ def test_direct_construction_without_spec():
     sq = UUVSquareEnv(max_duration_s=1.0)
     sq.reset()
     assert math.isfinite(sq.step(MANUAL_GAINS)[1])
+
+
+@pytest.mark.parametrize("env_id", ["UUVStep-yaw", "UUVSquare"])
+def test_step_before_reset_is_refused_by_the_unwrapped_and_the_vector_env(env_id):
+    """Issue 10 item 7: Gymnasium's order check is a wrapper; the envs themselves must refuse too."""
+    from gymnasium.error import ResetNeeded
+
+    env = gym.make(env_id).unwrapped
+    with pytest.raises(ResetNeeded, match="before calling reset"):
+        env.step(env.action_space.sample())
+    env.reset(seed=0)
+    env.step(env.action_space.sample())  # fine after reset, and again without a new reset
+    env.step(env.action_space.sample())
+    vec = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point")
+    with pytest.raises(ResetNeeded, match="before calling reset"):
+        vec.step(vec.action_space.sample())
+    vec.reset(seed=0)
+    vec.step(vec.action_space.sample())
+
+
+@pytest.mark.parametrize("bad", [[["1", "2", "3"]] * 2, [[True, False, True]] * 2, "abc"])
+def test_vector_env_refuses_actions_of_the_wrong_type(bad):
+    vec = gym.make_vec("UUVStep-yaw", num_envs=2, vectorization_mode="vector_entry_point")
+    vec.reset(seed=0)
+    with pytest.raises(TypeError, match="'actions'"):
+        vec.step(bad)

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from uuv_envs import MANUAL_GAINS, PlantConfig, SquareTask, StepTask, ThrusterParams, VehicleParams, simulate
-from uuv_envs import _kernel as K
+from uuv_envs import kernel as K
+from uuv_envs.kernel import layout as L
 
 
 # ------------------------------------------------------------------ vehicle
@@ -98,7 +99,7 @@ def test_plant_defaults_are_the_original_model():
     assert p.current_derivative == "original" and p.restoring_rotation == "original"
     assert p.derivative_on == "error" and p.integrator_limit == math.inf
     assert p.angle_sequence == "xyz" and p.control_period_s == 0.0025 and p.command_delay is True
-    assert p.derivative_filter_hz == 100.0
+    assert p.derivative_filter_rate == 100.0
     assert p.thrusters.max_thrust_n == 51.48 and p.thrusters.min_thrust_n == -39.91
     assert p.thrusters.time_constant_s == 0.1754
 
@@ -125,15 +126,16 @@ def test_plant_is_frozen_and_hashable():
 def test_packed_vector_layout():
     p = PlantConfig()
     v = p.vehicle
-    packed = p.packed
+    packed = K.pack_plant(p)
     assert not packed.flags.writeable
-    assert packed[K.P_MASS] == v.mass_kg
-    assert packed[K.P_WB] == pytest.approx(v.weight_n + v.buoyancy_n)
-    assert np.allclose(packed[K.P_MINV : K.P_MINV + 36].reshape(6, 6) @ v.mass_matrix, np.eye(6))
+    assert packed.shape == (K.layout.plant_size(p.thrusters.n_thrusters),)
+    assert packed[L.P_MASS] == v.mass_kg
+    assert packed[L.P_WB] == pytest.approx(v.weight_n + v.buoyancy_n)
+    assert np.allclose(packed[L.P_MINV : L.P_MINV + 36].reshape(6, 6) @ v.mass_matrix, np.eye(6))
     n = p.thrusters.n_thrusters
-    assert np.array_equal(packed[K.P_BMAT : K.P_BMAT + 6 * n].reshape(6, n), p.thrusters.plant_matrix)
-    assert np.array_equal(packed[K.P_BMAT + 6 * n : K.P_BMAT + 12 * n].reshape(n, 6), p.thrusters.allocation_matrix)
-    assert np.array_equal(packed[K.P_CUR : K.P_CUR + 3], p.current_mps)
+    assert np.array_equal(packed[L.P_BMAT : L.P_BMAT + 6 * n].reshape(6, n), p.thrusters.plant_matrix)
+    assert np.array_equal(packed[L.P_BMAT + 6 * n : L.P_BMAT + 12 * n].reshape(n, 6), p.thrusters.allocation_matrix)
+    assert np.array_equal(packed[L.P_CUR : L.P_CUR + 3], p.current_mps)
 
 
 FIELD_CHANGES = {
@@ -141,7 +143,7 @@ FIELD_CHANGES = {
     "current_frame": "ned",
     "current_derivative": "exact",
     "restoring_rotation": "exact",
-    "derivative_filter_hz": 50.0,
+    "derivative_filter_rate": 50.0,
     "derivative_on": "measurement",
     "integrator_limit": 0.5,
     "angle_sequence": "zyx",
@@ -156,7 +158,7 @@ def test_replacing_one_field_changes_the_results(name):
     base = PlantConfig()
     changed = dataclasses.replace(base, **{name: FIELD_CHANGES[name]})
     assert getattr(changed, name) == FIELD_CHANGES[name]
-    assert not np.array_equal(changed.packed, base.packed) or name == "command_delay"
+    assert not np.array_equal(K.pack_plant(changed), K.pack_plant(base)) or name == "command_delay"
     g = MANUAL_GAINS
     # a 3-D yawing square leg exercises every term (attitude, current, hydrostatics, integrators)
     task = SquareTask(waypoints=((2.0, 1.0, 0.5, 3.0, -3.0, 20.0),), max_duration_s=10.0)

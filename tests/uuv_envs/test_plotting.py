@@ -65,3 +65,18 @@ def test_save_trail(tmp_path, square_episode):
     task, ep = square_episode
     path = save_trail(tmp_path / "sub" / "square.png", ep.trail, task, title="t", dpi=50)
     assert path.exists() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_plotting_is_reachable_from_the_package_without_its_own_import():
+    """Issue 10 item 3: ``uuv_envs.plotting.save_trail`` needed ``import uuv_envs.plotting`` first."""
+    import subprocess
+    import sys
+
+    code = "import uuv_envs, sys; f = uuv_envs.plotting.save_trail; print(callable(f), 'matplotlib' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["True", "True"]
+    lazy = subprocess.run(
+        [sys.executable, "-c", "import uuv_envs, sys; print('matplotlib' in sys.modules)"], capture_output=True, text=True
+    )
+    assert lazy.stdout.strip() == "False"  # matplotlib is loaded only when plotting is used

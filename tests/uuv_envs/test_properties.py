@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from uuv_envs import SEARCH_BOX, PlantConfig, SquareTask, StepTask, simulate, simulate_batch
-from uuv_envs._kernel import crash_penalty
+from uuv_envs.kernel import crash_penalty
 
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
 

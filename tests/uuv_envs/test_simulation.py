@@ -24,7 +24,7 @@ from uuv_envs import (
     simulate,
     simulate_batch,
 )
-from uuv_envs._kernel import crash_penalty
+from uuv_envs.kernel import crash_penalty
 
 SHORT_SQUARE = SquareTask(max_duration_s=20.0)
 
@@ -60,11 +60,15 @@ def test_simulate_does_not_modify_its_inputs():
     g = np.array(MANUAL_GAINS)
     task = StepTask(dof="z")
     plant = PlantConfig()
-    packed = plant.packed.copy()
+    from uuv_envs.simulation import problem
+
+    prob = problem(task, plant)
+    packed = prob.packed_plant.copy(), prob.packed_task.copy()
     simulate(g, task, plant)
     simulate_batch(np.tile(g, (2, 1)), task, plant)
     assert np.array_equal(g, MANUAL_GAINS)
-    assert np.array_equal(plant.packed, packed)
+    assert not prob.packed_plant.flags.writeable and not prob.packed_task.flags.writeable
+    assert np.array_equal(prob.packed_plant, packed[0]) and np.array_equal(prob.packed_task, packed[1])
 
 
 @pytest.mark.parametrize("dof", ["x", "roll", "yaw"])
@@ -267,7 +271,7 @@ def test_zero_gains_drift_with_the_current():
 
 # ------------------------------------------------------------------ crashes and divergence
 def test_runaway_episode_crashes_with_the_documented_penalty():
-    plant = PlantConfig(runaway_position_m=1.0)
+    plant = PlantConfig(runaway_position_m=1.0, current_mps=(0.0, 0.0, 0.0))
     task = StepTask(dof="x")
     ep = simulate(MANUAL_GAINS, task, plant, record_trail=True)
     assert ep.crashed and not ep.completed and ep.completion_time_s == math.inf
@@ -335,12 +339,114 @@ def test_trail_sampled_at_control_rate_for_any_dt():
     assert np.allclose(a.trail.measurement, b.trail.measurement, atol=1e-3)
 
 
-def test_wall_time_is_excluded_from_equality():
-    from uuv_envs.simulation import WallTime
+def test_a_vehicle_carried_by_the_current_is_not_a_runaway():
+    """Issue 10 item 6: position loops off, the 0.7 m/s current carries the vehicle 70 m in 100 s.
 
-    a, b = WallTime(0.5), WallTime(2.0)
-    assert a == b and not (a != b)
-    assert a == 0.5 and a != 2.0 and float(a) + 1.0 == 1.5
-    ep = simulate(MANUAL_GAINS, StepTask(dof="x", duration_s=2.0))
-    info = ep.info()
-    assert isinstance(info["wall_time"], WallTime) and info["wall_time"] == ep.wall_time_s > 0
+    That is far beyond a 10 m runaway limit, but the runaway test allows the water's own drift
+    (|current| t), so a vehicle that tracks its stepped DOF is not called crashed.
+    """
+    g = np.zeros(18)
+    g[15:18] = MANUAL_GAINS[15:18]
+    plant = PlantConfig(runaway_position_m=10.0)
+    ep = simulate(g, StepTask(dof="yaw", duration_s=100.0), plant, record_trail=True)
+    assert np.abs(ep.trail.measurement[:, :3]).max() > 50.0  # really carried away ...
+    assert not ep.crashed and ep.completed and ep.duration_s == 100.0  # ... and not a crash
+    assert abs(ep.trail.measurement[-1, 5] - 5.0) < 0.1  # yaw tracked
+    # without the allowance (no current) a vehicle pushed past the limit by its own loops still crashes
+    still = PlantConfig(runaway_position_m=1.0, current_mps=(0.0, 0.0, 0.0))
+    assert simulate(MANUAL_GAINS, StepTask(dof="x"), still).crashed
+
+
+def test_wall_time_takes_no_part_in_equality_or_info():
+    """Issue 10 item 16: timing is a measurement of the machine, kept out of equality and of info by default."""
+    a = simulate(MANUAL_GAINS, StepTask(dof="x", duration_s=2.0))
+    b = simulate(MANUAL_GAINS, StepTask(dof="x", duration_s=2.0))
+    assert a.wall_time_s > 0 and b.wall_time_s > 0
+    assert a == b and hash(a.cost) == hash(b.cost)
+    assert "wall_time" not in a.info() and a.info(timing=True)["wall_time"] == a.wall_time_s
+    assert dataclasses.replace(a, cost=a.cost + 1.0) != a  # equality still sees the outcome
+
+
+# ------------------------------------------------------------------ durations, dt and bounded work
+@pytest.mark.parametrize("duration", [0.5, 1.0])
+def test_a_step_episode_must_last_beyond_its_step(duration):
+    """Issue 10 item 4: duration_s <= t_step_s scored every gain set 0.0; it must name duration_s."""
+    with pytest.raises(ValueError, match="'duration_s' parameter of StepTask must be greater than t_step_s"):
+        StepTask(dof="yaw", duration_s=duration)
+    with pytest.raises(ValueError, match="'duration_s'"):
+        gym_make_step(duration)
+
+
+def gym_make_step(duration: float):
+    import gymnasium as gym
+
+    return gym.make("UUVStep-yaw", duration_s=duration)
+
+
+def test_durations_that_leave_no_control_period_name_the_duration():
+    """duration_s = 1.001 leaves 1 ms after the step, less than one 2.5 ms control period."""
+    with pytest.raises(ValueError, match="'duration_s' parameter of simulate must leave at least one control period"):
+        simulate(MANUAL_GAINS, StepTask(dof="yaw", duration_s=1.001))
+    with pytest.raises(ValueError, match="'max_duration_s' parameter of simulate must be at least one control period"):
+        simulate(MANUAL_GAINS, SquareTask(max_duration_s=0.001))
+    with pytest.raises(ValueError, match="'max_duration_s'"):
+        gym_make_square(0.001)
+
+
+def gym_make_square(cap: float):
+    import gymnasium as gym
+
+    return gym.make("UUVSquare", max_duration_s=cap)
+
+
+@pytest.mark.parametrize("dt", [1e-9, 1e-8])
+def test_the_work_of_one_episode_is_bounded(dt):
+    """Issue 10 item 5: dt = 1e-9 ran for over 10 minutes; above MAX_STEPS it is an error naming dt."""
+    from uuv_envs.simulation import MAX_STEPS
+
+    steps = 20.0 / dt
+    assert steps > MAX_STEPS
+    with pytest.raises(ValueError, match="'dt' parameter of simulate must give at most") as exc:
+        simulate(MANUAL_GAINS, StepTask(dof="yaw"), dt=dt)
+    assert "MAX_STEPS" in str(exc.value)
+
+
+_INTERRUPT_SCRIPT = """
+import signal, sys, threading, time, os
+import numpy as np
+from uuv_envs import MANUAL_GAINS, SquareTask, simulate
+simulate(MANUAL_GAINS, SquareTask(max_duration_s=1.0))  # compile / load the cache first
+threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
+t0 = time.perf_counter()
+try:
+    simulate(MANUAL_GAINS, SquareTask(max_duration_s=300.0), dt=2.5e-5)  # 1.2e7 steps, seconds of work
+except KeyboardInterrupt:
+    print("interrupted after", round(time.perf_counter() - t0, 2), flush=True)
+    sys.exit(0)
+print("finished without interruption", flush=True)
+sys.exit(1)
+"""
+
+
+def test_a_long_episode_stops_on_ctrl_c():
+    """Issue 10 item 5: a long compiled call ignored SIGINT; it must raise KeyboardInterrupt promptly."""
+    proc = subprocess.run([sys.executable, "-c", _INTERRUPT_SCRIPT], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    waited = float(proc.stdout.split("interrupted after")[1])
+    assert waited < 2.0  # the 0.5 s timer plus the poll (every 1024 steps, ~0.2 ms), far below the full run
+
+
+def test_the_kernel_polls_its_abort_flag():
+    from uuv_envs.kernel import layout as L
+    from uuv_envs.simulation import problem, run_problem_batch
+
+    prob = problem(StepTask(dof="yaw"))
+    g = np.tile(MANUAL_GAINS, (2, 1))
+    out = np.zeros((2, L.O_SIZE))
+    sw = np.zeros((2, 1))
+    from uuv_envs import kernel as K
+
+    K.run_batch(g, prob.packed_plant, prob.packed_task, prob.waypoints, out, sw, np.ones(1, dtype=np.int64))
+    assert np.all(out[:, L.O_ABORTED] == 1.0) and np.all(out[:, L.O_T_END] == 0.0)
+    ok = run_problem_batch(g, prob)
+    assert np.all(ok.cost > 0) and not ok.crashed.any()

@@ -120,7 +120,7 @@ def test_unknown_dof_suggests_the_closest():
         (dict(duration_s=0.0), "duration_s", ValueError),
         (dict(duration_s=-1.0), "duration_s", ValueError),
         (dict(t_step_s=-0.5), "t_step_s", ValueError),
-        (dict(t_step_s=25.0), "t_step_s", ValueError),
+        (dict(t_step_s=25.0), "duration_s", ValueError),  # the step must come before the end
         (dict(t_step_s=math.inf), "t_step_s", ValueError),
     ],
 )
@@ -161,7 +161,7 @@ def test_square_task_fields(kwargs, name, exc):
         (dict(restoring_rotation="fixed"), "restoring_rotation", ValueError),
         (dict(derivative_on="output"), "derivative_on", ValueError),
         (dict(angle_sequence="xzy"), "angle_sequence", ValueError),
-        (dict(derivative_filter_hz=0.0), "derivative_filter_hz", ValueError),
+        (dict(derivative_filter_rate=0.0), "derivative_filter_rate", ValueError),
         (dict(integrator_limit=-1.0), "integrator_limit", ValueError),
         (dict(integrator_limit=math.nan), "integrator_limit", ValueError),
         (dict(control_period_s=0.0), "control_period_s", ValueError),

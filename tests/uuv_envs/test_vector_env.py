@@ -45,16 +45,16 @@ def test_shapes_and_info(env_id):
     obs, rewards, terminated, truncated, info = v.step(actions)
     assert obs.shape == (n, 18) and rewards.shape == (n,) and rewards.dtype == np.float64
     assert terminated.dtype == bool and terminated.all() and truncated.dtype == bool and not truncated.any()
-    keys = set(COMMON) | {"wall_time", "switch_times"} | (set(STEP_METRICS) if env_id != "UUVSquare" else set())
+    keys = set(COMMON) | {"switch_times"} | (set(STEP_METRICS) if env_id != "UUVSquare" else set())
     assert {k for k in info if not k.startswith("_")} == keys
     for k in keys:
         assert info[k].shape[0] == n, k
         assert info["_" + k].shape == (n,) and info["_" + k].all()
     assert info["gains"].shape == (n, 18)
-    assert np.array_equal(info["gains"][:, v.template._slots], actions)
+    assert np.array_equal(info["gains"][:, v.template.slots], actions)
     expected = -info["log_cost"] if env_id == "UUVSquare" else -info["cost"]
     assert np.array_equal(rewards, expected)
-    assert np.all(info["wall_time"] > 0)
+    assert "wall_time" not in info
 
 
 @pytest.mark.parametrize("env_id", [i for i in ENV_IDS if i != "UUVSquare"])
@@ -123,9 +123,15 @@ def test_action_errors():
     assert "inf" in str(exc.value)
 
 
-@pytest.mark.parametrize("n", [0, -1, 2.5, True])
+@pytest.mark.parametrize("n", [0, -1])
 def test_num_envs_validation(n):
     with pytest.raises(ValueError, match="'num_envs'"):
+        GainTuningVectorEnv(gym.make("UUVStep-x").unwrapped, n)
+
+
+@pytest.mark.parametrize("n", [2.5, True, "2"])
+def test_num_envs_of_the_wrong_type(n):
+    with pytest.raises(TypeError, match="'num_envs'"):
         GainTuningVectorEnv(gym.make("UUVStep-x").unwrapped, n)
 
 

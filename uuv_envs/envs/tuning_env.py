@@ -8,12 +8,14 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 
-from uuv_envs.validation import as_gain_array, check_choice, check_vector
-from uuv_envs.gains import DOFS, TERMS, loop_slice, search_box
+from uuv_envs.episode import Episode
+from uuv_envs.gains import DOFS, MANUAL_GAINS, gain_labels, loop_slice, loop_slots, search_box
 from uuv_envs.params import PlantConfig
-from uuv_envs.simulation import DEFAULT_DT, Episode, check_dt, simulate
+from uuv_envs.simulation import DEFAULT_DT, Problem, problem, run_problem
 from uuv_envs.tasks import PAPER_WAYPOINTS, SquareTask, StepTask, Task
+from uuv_envs.validation import as_gain_array, check_bool, check_choice, check_vector
 
 __all__ = ["GainTuningEnv", "UUVStepEnv", "UUVSquareEnv", "default_base_gains"]
 
@@ -26,8 +28,6 @@ def default_base_gains(dof: str | None) -> np.ndarray:
     All zeros for the attitude steps and the square; for the position steps the manual
     attitude gains of SPEC 5.2 with the other position loops at zero.
     """
-    from uuv_envs.gains import MANUAL_GAINS
-
     base = np.zeros(18)
     if dof in ("x", "y", "z"):
         for a in _ATTITUDE:
@@ -55,6 +55,7 @@ class GainTuningEnv(gym.Env):
         plant: PlantConfig | None = None,
         record_trail: bool = False,
         render_mode: str | None = None,
+        record_timing: bool = False,
         log_reward: bool,
     ) -> None:
         owner = type(self).__name__
@@ -72,22 +73,23 @@ class GainTuningEnv(gym.Env):
             base = np.array(check_vector(base_gains, "base_gains", owner, 18))
         base.setflags(write=False)
         self.base_gains: np.ndarray = base
-        self.plant: PlantConfig = PlantConfig() if plant is None else plant
-        if not isinstance(self.plant, PlantConfig):
-            raise TypeError(f"The 'plant' parameter of {owner} must be a PlantConfig. Got {plant!r} instead.")
+        self.problem: Problem = problem(task, plant, dt=dt, owner=owner)
+        self.plant: PlantConfig = self.problem.plant
         self.task: Task = task
-        self.dt: float = check_dt(dt, task, self.plant)
+        self.dt: float = self.problem.dt
         if render_mode is not None:
             check_choice(render_mode, "render_mode", owner, tuple(self.metadata["render_modes"]))
         self.render_mode = render_mode
-        self.record_trail = bool(record_trail) or render_mode == "rgb_array"
-        self._log_reward = log_reward
-        self._slots = np.concatenate([np.arange(18)[loop_slice(d)] for d in self.loops])
-        self.action_labels: tuple[str, ...] = tuple(f"{t}_{d}" for d in self.loops for t in TERMS)
+        self.record_trail = check_bool(record_trail, "record_trail", owner) or render_mode == "rgb_array"
+        self.record_timing = check_bool(record_timing, "record_timing", owner)
+        self.log_reward: bool = log_reward
+        self.slots: np.ndarray = loop_slots(self.loops)
+        self.action_labels: tuple[str, ...] = gain_labels(self.loops)
         box = search_box(self.loops)
         self.action_space = spaces.Box(low=box[:, 0], high=box[:, 1], dtype=np.float64)
         self.observation_space = spaces.Box(low=-np.inf, high=np.inf, shape=(18,), dtype=np.float64)
         self.last_episode: Episode | None = None
+        self._reset_done = False
 
     # ------------------------------------------------------------------ mapping
     def gains(self, action: object) -> np.ndarray:
@@ -100,7 +102,7 @@ class GainTuningEnv(gym.Env):
         """
         a = as_gain_array(action, self.action_labels, self._name)
         g = self.base_gains.copy()
-        g[self._slots] = a
+        g[self.slots] = a
         return g
 
     @property
@@ -112,20 +114,29 @@ class GainTuningEnv(gym.Env):
 
     def reward_of(self, cost: float, log_cost: float) -> float:
         """Reward of an episode: ``-cost`` for steps, ``-log_cost`` for the square."""
-        return -float(log_cost) if self._log_reward else -float(cost)
+        return -float(log_cost) if self.log_reward else -float(cost)
 
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Start a new episode; returns the constant context observation and an empty ``info``."""
         super().reset(seed=seed)
+        self._reset_done = True
         return self._observation(), {}
 
     def step(self, action: object):
-        """Simulate one whole episode under ``action`` and return ``(obs, reward, True, False, info)``."""
+        """Simulate one whole episode under ``action`` and return ``(obs, reward, True, False, info)``.
+
+        Raises
+        ------
+        gymnasium.error.ResetNeeded
+            If :meth:`reset` was never called.
+        """
+        if not self._reset_done:
+            raise ResetNeeded(f"Cannot call {self._name}.step() before calling reset().")
         g = self.gains(action)
-        ep = simulate(g, self.task, self.plant, dt=self.dt, record_trail=self.record_trail)
+        ep = run_problem(g, self.problem, record_trail=self.record_trail)
         self.last_episode = ep
-        info = ep.info()
+        info = ep.info(timing=self.record_timing)
         info["gains"] = g
         return self._observation(), self.reward_of(ep.cost, ep.log_cost), True, False, info
 
@@ -166,8 +177,9 @@ class UUVStepEnv(GainTuningEnv):
     ``-cost``, the IAE of the stepped DOF over the episode (m s or deg s). ``info`` holds
     ``cost``, ``log_cost``, ``completed``, ``completion_time``, ``crashed``, the step metrics
     (``overshoot`` %, ``rise_time`` s, ``settling_time`` s, ``steady_state_error``, ``peak``),
-    ``thrust_effort`` (N s), ``wall_time`` (s of simulation), ``gains`` and, with
-    ``record_trail=True``, the ``trail`` (reference, measurement and thrust at 400 Hz).
+    ``thrust_effort`` (N s), ``path_iae``, ``duration`` (s simulated), ``waypoints_reached``,
+    ``switch_times``, ``gains``, with ``record_trail=True`` the ``trail`` (reference,
+    measurement and thrust at 400 Hz) and with ``record_timing=True`` the ``wall_time`` (s).
 
     ## Starting State
 
@@ -177,14 +189,15 @@ class UUVStepEnv(GainTuningEnv):
     ## Episode End
 
     Every step terminates (``terminated=True``). An episode whose state goes non-finite or runs
-    away (|position| > 1 km or |velocity| > 100) stops early with ``crashed=True`` and the finite
+    away (|position| beyond 1 km plus the current's drift, or |velocity| > 100) stops early with ``crashed=True`` and the finite
     cost ``2 (max(runaway_position_m, 180) + |amplitude|) duration``, worse than any episode that
     does not crash. Nothing is ever NaN.
 
     ## Arguments
 
     ``gym.make("UUVStep-<dof>", base_gains=None, loops=None, duration_s=20.0, amplitude=None,
-    t_step_s=1.0, dt=2.5e-3, plant=None, record_trail=False, render_mode=None)``.
+    t_step_s=1.0, dt=2.5e-3, plant=None, record_trail=False, record_timing=False,
+    render_mode=None)``. ``duration_s`` must leave at least one control period after the step.
     ``base_gains`` defaults to zeros for the attitude steps and to the manual attitude gains
     (other position loops at zero) for the position steps, as the paper's stages ran.
     ``dt`` must divide the 2.5 ms control period. ``plant`` is a ``PlantConfig``
@@ -192,7 +205,10 @@ class UUVStepEnv(GainTuningEnv):
 
     ## Version History
 
-    * v0: initial release.
+    * 0.1.0: initial release (the ids carry no version suffix; the environment's behaviour is
+      that of the package version).
+    * 0.2.0: ``wall_time`` in ``info`` only with ``record_timing=True``; ``step`` before
+      ``reset`` raises; a vehicle carried by the current is not a runaway.
     """
 
     def __init__(
@@ -207,6 +223,7 @@ class UUVStepEnv(GainTuningEnv):
         dt: float = DEFAULT_DT,
         plant: PlantConfig | None = None,
         record_trail: bool = False,
+        record_timing: bool = False,
         render_mode: str | None = None,
     ) -> None:
         task = StepTask(dof=dof, amplitude=amplitude, t_step_s=t_step_s, duration_s=duration_s)
@@ -219,6 +236,7 @@ class UUVStepEnv(GainTuningEnv):
             dt=dt,
             plant=plant,
             record_trail=record_trail,
+            record_timing=record_timing,
             render_mode=render_mode,
             log_reward=False,
         )
@@ -250,7 +268,8 @@ class UUVSquareEnv(GainTuningEnv):
     (computed in log space; ``info["cost"]`` is eTxIAE itself and overflows to inf only past
     e^709). ``info`` adds ``completed``, ``completion_time`` (s, inf if not completed),
     ``waypoints_reached``, ``switch_times``, ``path_iae``, ``crashed``, ``thrust_effort``,
-    ``wall_time``, ``gains`` and, with ``record_trail=True``, the ``trail``.
+    ``duration``, ``gains``, with ``record_trail=True`` the ``trail`` and with
+    ``record_timing=True`` the ``wall_time`` (s).
 
     ## Starting State
 
@@ -266,11 +285,14 @@ class UUVSquareEnv(GainTuningEnv):
 
     ``gym.make("UUVSquare", base_gains=None, loops=None, max_duration_s=100.0,
     waypoints=PAPER_WAYPOINTS, switch_radius=0.2, final_radius=0.1, dt=2.5e-3, plant=None,
-    record_trail=False, render_mode=None)``.
+    record_trail=False, record_timing=False, render_mode=None)``.
 
     ## Version History
 
-    * v0: initial release.
+    * 0.1.0: initial release (the ids carry no version suffix; the environment's behaviour is
+      that of the package version).
+    * 0.2.0: ``wall_time`` in ``info`` only with ``record_timing=True``; ``step`` before
+      ``reset`` raises; a vehicle carried by the current is not a runaway.
     """
 
     def __init__(
@@ -285,6 +307,7 @@ class UUVSquareEnv(GainTuningEnv):
         dt: float = DEFAULT_DT,
         plant: PlantConfig | None = None,
         record_trail: bool = False,
+        record_timing: bool = False,
         render_mode: str | None = None,
     ) -> None:
         task = SquareTask(
@@ -301,6 +324,7 @@ class UUVSquareEnv(GainTuningEnv):
             dt=dt,
             plant=plant,
             record_trail=record_trail,
+            record_timing=record_timing,
             render_mode=render_mode,
             log_reward=True,
         )

@@ -5,12 +5,13 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from gymnasium.error import ResetNeeded
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from uuv_envs.validation import as_gain_array
 from uuv_envs.envs.tuning_env import GainTuningEnv, UUVSquareEnv, UUVStepEnv
-from uuv_envs.simulation import simulate_batch
+from uuv_envs.simulation import run_problem_batch
+from uuv_envs.validation import as_gain_matrix, check_int
 
 __all__ = ["GainTuningVectorEnv", "UUVStepVectorEnv", "UUVSquareVectorEnv"]
 
@@ -21,24 +22,23 @@ class GainTuningVectorEnv(VectorEnv):
     ``step(actions)`` takes actions of shape ``(num_envs, d)``, runs every episode across cores
     (:func:`~uuv_envs.simulation.simulate_batch`) and returns the batched observations, rewards
     (``-cost`` or ``-log_cost``), ``terminated`` all True, ``truncated`` all False and an ``info``
-    dict of arrays (with the usual ``"_key"`` masks). Results agree bit for bit with the single
-    environment. Each step is a whole episode, so the autoreset mode is ``SAME_STEP``.
+    dict of arrays (with the usual ``"_key"`` masks), with the keys of the single environment.
+    Results agree bit for bit with the single environment. Each step is a whole episode, so the
+    autoreset mode is ``SAME_STEP``. :meth:`reset` must come first.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
 
     def __init__(self, template: GainTuningEnv, num_envs: int) -> None:
-        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
-            raise ValueError(
-                f"The 'num_envs' parameter of {type(self).__name__} must be an int >= 1. Got {num_envs!r} instead."
-            )
+        owner = type(self).__name__
         self.template = template
-        self.num_envs = int(num_envs)
+        self.num_envs = check_int(num_envs, "num_envs", owner, low=1)
         self.single_action_space = template.action_space
         self.single_observation_space = template.observation_space
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.render_mode = None
+        self._reset_done = False
 
     def _observations(self) -> np.ndarray:
         return np.tile(self.template.base_gains, (self.num_envs, 1))
@@ -46,38 +46,22 @@ class GainTuningVectorEnv(VectorEnv):
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
         """Reset all sub-environments; the observations are the constant contexts."""
         super().reset(seed=seed if not isinstance(seed, list) else seed[0])
+        self._reset_done = True
         return self._observations(), {}
 
     def step(self, actions: object):
         """Simulate ``num_envs`` episodes, one per row of ``actions``."""
         t = self.template
-        arr = np.array(actions, dtype=np.float64)
-        d = t.action_space.shape[0]
-        if arr.shape != (self.num_envs, d):
-            raise ValueError(
-                f"The 'actions' of {type(self).__name__} must be an array of shape ({self.num_envs}, {d}). "
-                f"Got an array of shape {arr.shape} instead."
-            )
-        gains = np.stack([t.gains(as_gain_array(row, t.action_labels, f"{t._name} (row {i})")) for i, row in enumerate(arr)])
-        b = simulate_batch(gains, t.task, t.plant, dt=t.dt)
-        rewards = -b.log_cost if t._log_reward else -b.cost
+        if not self._reset_done:
+            raise ResetNeeded(f"Cannot call {type(self).__name__}.step() before calling reset().")
+        a = as_gain_matrix(actions, t.action_labels, f"{type(self).__name__} ({t._name})", name="actions", rows=self.num_envs)
+        gains = np.tile(t.base_gains, (self.num_envs, 1))
+        gains[:, t.slots] = a
+        b = run_problem_batch(gains, t.problem)
+        rewards = -b.log_cost if t.log_reward else -b.cost
         n = self.num_envs
-        info: dict[str, Any] = {
-            "cost": b.cost,
-            "log_cost": b.log_cost,
-            "completed": b.completed,
-            "completion_time": b.completion_time_s,
-            "crashed": b.crashed,
-            "duration": b.duration_s,
-            "thrust_effort": b.thrust_effort_ns,
-            "path_iae": b.path_iae,
-            "waypoints_reached": b.waypoints_reached,
-            "switch_times": b.switch_times_s,
-            "wall_time": np.full(n, b.wall_time_s / n),
-            "gains": gains,
-        }
-        if b.step_metrics is not None:
-            info.update(b.step_metrics)
+        info = b.info(timing=t.record_timing)
+        info["gains"] = gains
         for key in list(info):
             info["_" + key] = np.ones(n, dtype=bool)
         return (

@@ -1,0 +1,112 @@
+"""Whole episodes of the compiled kernel (uuv_envs.kernel.episode): properties at rest and under aggressive gains.
+
+``vehicle_derivatives`` returns M^-1 f; multiplying by the mass matrix recovers the generalised
+force f = tau + M_A nu_c' - C(nu) nu - D nu_r - g(eta), which is what the checks look at.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from uuv_envs import MANUAL_GAINS, PlantConfig, StepTask, VehicleParams, simulate
+from uuv_envs.kernel import kinetics, pack_plant
+
+DEFAULT = VehicleParams()
+NEUTRAL_VOLUME = DEFAULT.mass_kg / DEFAULT.water_density_kgpm3  # weight == buoyancy
+
+
+def state(q=(1.0, 0.0, 0.0, 0.0), nu=(0.0,) * 6, pos=(0.0, 0.0, 0.0)) -> np.ndarray:
+    x = np.zeros(21)
+    x[0:3] = pos
+    x[3:7] = q
+    x[7:13] = nu
+    return x
+
+
+def force(x, plant: PlantConfig, tau=np.zeros(6)) -> np.ndarray:
+    """The generalised force f (body axes) at state x."""
+    dx = np.zeros(21)
+    kinetics.vehicle_derivatives(x, pack(plant), np.asarray(tau, dtype=float), dx)
+    return plant.vehicle.mass_matrix @ dx[7:13]
+
+
+def derivative(x, plant: PlantConfig, tau=np.zeros(6)) -> np.ndarray:
+    dx = np.zeros(21)
+    kinetics.vehicle_derivatives(x, pack(plant), np.asarray(tau, dtype=float), dx)
+    return dx
+
+
+def random_unit_quaternions(n: int, seed: int) -> np.ndarray:
+    q = np.random.default_rng(seed).normal(size=(n, 4))
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
+def rot(q) -> np.ndarray:
+    """Body-to-NED rotation of a scalar-first unit quaternion, from scipy (independent of the kernel)."""
+    return Rotation.from_quat([q[1], q[2], q[3], q[0]]).as_matrix()
+
+
+# ------------------------------------------------------------------ forces at rest
+
+
+def pack(plant: PlantConfig) -> np.ndarray:
+    """The packed plant vector the kernel reads."""
+    return pack_plant(plant)
+
+
+@pytest.mark.parametrize("sound", [False, True], ids=["original", "sound"])
+def test_neutral_vehicle_at_rest_stays_at_rest(sound):
+    """Weight = buoyancy, no current, zero gains: nothing moves, whatever the reference does."""
+    changes = dict(current_mps=(0.0, 0.0, 0.0), vehicle=VehicleParams(volume_m3=NEUTRAL_VOLUME))
+    plant = PlantConfig.sound(**changes) if sound else PlantConfig(**changes)
+    for dof in ("x", "yaw"):
+        ep = simulate(np.zeros(18), StepTask(dof=dof), plant, record_trail=True)
+        assert np.abs(ep.trail.measurement).max() < 1e-9
+        assert np.abs(ep.trail.thrust_n).max() < 1e-9
+        assert ep.thrust_effort_ns < 1e-9
+        assert ep.cost == pytest.approx(19.0 * StepTask(dof=dof).step_size, rel=1e-12)  # the unanswered step
+
+
+def test_neutral_vehicle_with_zero_reference_stays_at_rest_under_control():
+    plant = PlantConfig(current_mps=(0.0, 0.0, 0.0), vehicle=VehicleParams(volume_m3=NEUTRAL_VOLUME))
+    ep = simulate(MANUAL_GAINS, StepTask(dof="z", amplitude=0.0), plant, record_trail=True)
+    assert np.abs(ep.trail.measurement).max() < 1e-9 and ep.cost < 1e-9
+
+
+def test_attitude_stays_finite_in_a_long_aggressive_episode():
+    g = np.full(18, 5.0)
+    g[:9] = 1e4
+    ep = simulate(g, StepTask(dof="roll", amplitude=170.0, duration_s=60.0), record_trail=True)
+    assert np.all(np.isfinite(ep.trail.measurement))
+    ang = ep.trail.measurement[:, 3:]
+    assert np.abs(ang[:, [0, 2]]).max() <= 180.0 and np.abs(ang[:, 1]).max() <= 90.0
+
+
+def test_the_cache_key_covers_every_kernel_module(tmp_path):
+    """numba keys its cache by the entry function's own file; the kernel keys it by all of its modules.
+
+    An edit to any module of the package (here a comment in kinetics.py) must change the key
+    that the compiled entry points close over, so that the cache compiles afresh.
+    """
+    import shutil
+    from pathlib import Path
+
+    from uuv_envs.kernel import episode
+
+    folder = Path(episode.__file__).parent
+    assert episode.source_key(folder) == episode.SOURCE_KEY
+    copy = tmp_path / "kernel"
+    shutil.copytree(folder, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    assert episode.source_key(copy) == episode.SOURCE_KEY
+    for name in ("kinetics.py", "control.py", "layout.py"):
+        path = copy / name
+        original = path.read_text()
+        path.write_text(original + "\n# an edit\n")
+        assert episode.source_key(copy) != episode.SOURCE_KEY, name
+        path.write_text(original)
+    # the key is part of each entry point's closure, which numba's cache index includes
+    for fn in (episode.run_episode, episode.run_batch):
+        cells = [c.cell_contents for c in fn.py_func.__closure__]
+        assert episode.SOURCE_KEY in cells

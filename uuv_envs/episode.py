@@ -1,0 +1,257 @@
+"""What an episode produces: costs, flags, step metrics and the optional trail, as frozen results.
+
+The kernel's output vectors are turned into named fields in one place
+(:meth:`EpisodeBatch.from_kernel`); a single :class:`Episode` is one row of a batch, and both
+give the Gymnasium ``info`` dictionary from the same table (:data:`INFO_FIELDS`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from uuv_envs.kernel import layout as L
+
+__all__ = ["StepMetrics", "Trail", "Episode", "EpisodeBatch", "INFO_FIELDS", "STEP_METRIC_FIELDS"]
+
+#: ``info`` key -> attribute of :class:`Episode` / :class:`EpisodeBatch`, for every episode.
+INFO_FIELDS: dict[str, str] = {
+    "cost": "cost",
+    "log_cost": "log_cost",
+    "completed": "completed",
+    "completion_time": "completion_time_s",
+    "crashed": "crashed",
+    "duration": "duration_s",
+    "thrust_effort": "thrust_effort_ns",
+    "path_iae": "path_iae",
+    "waypoints_reached": "waypoints_reached",
+    "switch_times": "switch_times_s",
+}
+#: ``info`` key -> attribute of :class:`StepMetrics`, for step tasks.
+STEP_METRIC_FIELDS: dict[str, str] = {
+    "overshoot": "overshoot_pct",
+    "rise_time": "rise_time_s",
+    "settling_time": "settling_time_s",
+    "steady_state_error": "steady_state_error",
+    "peak": "peak",
+}
+_METRIC_SLOTS = {
+    "overshoot_pct": L.O_OVERSHOOT,
+    "rise_time_s": L.O_RISE,
+    "settling_time_s": L.O_SETTLING,
+    "steady_state_error": L.O_SSE,
+    "peak": L.O_PEAK,
+}
+
+
+@dataclass(frozen=True)
+class StepMetrics:
+    """Step-response figures of the stepped DOF, measured from the step time.
+
+    Attributes
+    ----------
+    overshoot_pct : float
+        Peak beyond the amplitude, % of the amplitude (0 if none).
+    rise_time_s : float
+        10-90 % rise time, s (``inf`` if 90 % is never reached).
+    settling_time_s : float
+        Time after the step of the last exit from the 2 % band, s (``inf`` if outside at the end).
+    steady_state_error : float
+        Reference minus output at the end of the episode, m or deg.
+    peak : float
+        Largest output in the direction of the step, m or deg.
+    """
+
+    overshoot_pct: float
+    rise_time_s: float
+    settling_time_s: float
+    steady_state_error: float
+    peak: float
+
+
+@dataclass(frozen=True, eq=False)
+class Trail:
+    """Time series of one episode, sampled at every control instant (400 Hz).
+
+    Attributes
+    ----------
+    t_s : ndarray, shape (n,)
+        Sample times, s.
+    reference, measurement : ndarray, shape (n, 6)
+        Reference and measured ``[x, y, z (m), roll, pitch, yaw (deg)]``.
+    thrust_n : ndarray, shape (n, n_thrusters)
+        Thruster forces, N.
+    switch_times_s : ndarray, shape (n_waypoints,)
+        When each waypoint was reached, s (``inf`` if never; empty for step tasks).
+    """
+
+    t_s: np.ndarray
+    reference: np.ndarray
+    measurement: np.ndarray
+    thrust_n: np.ndarray
+    switch_times_s: np.ndarray
+
+    def __eq__(self, other: object) -> bool:
+        """Equal when every time series is equal element by element (NaN never occurs)."""
+        if not isinstance(other, Trail):
+            return NotImplemented
+        names = ("t_s", "reference", "measurement", "thrust_n", "switch_times_s")
+        return all(np.array_equal(getattr(self, n), getattr(other, n)) for n in names)
+
+    __hash__ = None  # mutable arrays inside
+
+
+@dataclass(frozen=True)
+class Episode:
+    """Outcome of one simulated episode.
+
+    Attributes
+    ----------
+    cost : float
+        IAE of the stepped DOF (m s or deg s) or eTxIAE of the square; ``exp(log_cost)``;
+        the crash penalty if ``crashed``.
+    log_cost : float
+        Natural log of ``cost``, computed in log space (finite even where ``cost`` overflows).
+    completed : bool
+        Square: the last waypoint was reached before the cap. Step: always True unless crashed.
+    completion_time_s : float
+        Square: time the last waypoint was reached, s (``inf`` if not completed). Step: the
+        episode length.
+    crashed : bool
+        The state went non-finite or ran away (see :class:`~uuv_envs.params.PlantConfig`).
+    duration_s : float
+        Simulated time, s.
+    thrust_effort_ns : float
+        Integral of the summed absolute thruster forces, N s.
+    path_iae : float
+        Integral of the (weighted) L1 tracking error without the e^t weight (square) or the IAE
+        (step).
+    waypoints_reached : int
+        Number of waypoints reached (square; 0 for steps).
+    switch_times_s : tuple of float
+        When each waypoint was reached (square), s.
+    step_metrics : StepMetrics or None
+        Step-response figures (step tasks only).
+    trail : Trail or None
+        Time series, if recorded.
+    wall_time_s : float
+        Wall-clock time of the simulation, s. A measurement of the machine, not of the
+        episode: it takes no part in equality.
+    """
+
+    cost: float
+    log_cost: float
+    completed: bool
+    completion_time_s: float
+    crashed: bool
+    duration_s: float
+    thrust_effort_ns: float
+    path_iae: float
+    waypoints_reached: int
+    switch_times_s: tuple[float, ...]
+    step_metrics: StepMetrics | None
+    trail: Trail | None = None
+    wall_time_s: float = field(default=0.0, compare=False)
+
+    def info(self, *, timing: bool = False) -> dict[str, Any]:
+        """The episode as a Gymnasium ``info`` dictionary (flat; trail included if recorded).
+
+        ``timing=True`` adds ``wall_time`` (s). It is left out by default so that two runs of
+        the same gains give equal ``info`` dictionaries (Gymnasium's determinism checks).
+        """
+        d: dict[str, Any] = {k: getattr(self, a) for k, a in INFO_FIELDS.items()}
+        d["switch_times"] = np.asarray(self.switch_times_s)
+        if self.step_metrics is not None:
+            for k, a in STEP_METRIC_FIELDS.items():
+                d[k] = getattr(self.step_metrics, a)
+        if timing:
+            d["wall_time"] = self.wall_time_s
+        if self.trail is not None:
+            d["trail"] = self.trail
+        return d
+
+
+@dataclass(frozen=True, eq=False)
+class EpisodeBatch:
+    """Outcomes of a batch of episodes, one entry per gain vector (arrays of shape (m,)).
+
+    The attributes are those of :class:`Episode`; ``switch_times_s`` has shape (m, n_wp)
+    (n_wp = 0 for steps), ``step_metrics`` maps each step-metric ``info`` key
+    (:data:`STEP_METRIC_FIELDS`: ``overshoot``, ``rise_time``, ...) to an array (None for the
+    square), and ``wall_time_s`` is the time of the whole batch call.
+    """
+
+    cost: np.ndarray
+    log_cost: np.ndarray
+    completed: np.ndarray
+    completion_time_s: np.ndarray
+    crashed: np.ndarray
+    duration_s: np.ndarray
+    thrust_effort_ns: np.ndarray
+    path_iae: np.ndarray
+    waypoints_reached: np.ndarray
+    switch_times_s: np.ndarray
+    step_metrics: dict[str, np.ndarray] | None
+    wall_time_s: float = 0.0
+
+    def __len__(self) -> int:
+        return self.cost.shape[0]
+
+    @classmethod
+    def from_kernel(cls, out: np.ndarray, switch: np.ndarray, *, step: bool, wall_time_s: float) -> EpisodeBatch:
+        """Name the kernel's output rows ``out`` (m, O_SIZE) and waypoint times ``switch`` (m, n_wp)."""
+        crashed = out[:, L.O_CRASHED] != 0
+        completed = ~crashed if step else out[:, L.O_COMPLETED] != 0
+        t_end = out[:, L.O_T_END].copy()
+        m = out.shape[0]
+        return cls(
+            cost=out[:, L.O_COST].copy(),
+            log_cost=out[:, L.O_LOG_COST].copy(),
+            completed=completed,
+            completion_time_s=np.where(completed, t_end, np.inf),
+            crashed=crashed,
+            duration_s=t_end,
+            thrust_effort_ns=out[:, L.O_EFFORT].copy(),
+            path_iae=out[:, L.O_PATH_IAE].copy(),
+            waypoints_reached=np.zeros(m, dtype=int) if step else out[:, L.O_N_WP].astype(int),
+            switch_times_s=np.zeros((m, 0)) if step else switch.copy(),
+            step_metrics={k: out[:, _METRIC_SLOTS[a]].copy() for k, a in STEP_METRIC_FIELDS.items()} if step else None,
+            wall_time_s=wall_time_s,
+        )
+
+    def episode(self, i: int, *, trail: Trail | None = None) -> Episode:
+        """Row ``i`` as an :class:`Episode` (Python scalars)."""
+        metrics = None
+        if self.step_metrics is not None:
+            metrics = StepMetrics(**{a: float(self.step_metrics[k][i]) for k, a in STEP_METRIC_FIELDS.items()})
+        completed = bool(self.completed[i])
+        return Episode(
+            cost=float(self.cost[i]),
+            log_cost=float(self.log_cost[i]),
+            completed=completed,
+            completion_time_s=float(self.completion_time_s[i]) if completed else math.inf,
+            crashed=bool(self.crashed[i]),
+            duration_s=float(self.duration_s[i]),
+            thrust_effort_ns=float(self.thrust_effort_ns[i]),
+            path_iae=float(self.path_iae[i]),
+            waypoints_reached=int(self.waypoints_reached[i]),
+            switch_times_s=tuple(float(s) for s in self.switch_times_s[i]),
+            step_metrics=metrics,
+            trail=trail,
+            wall_time_s=self.wall_time_s,
+        )
+
+    def info(self, *, timing: bool = False) -> dict[str, Any]:
+        """The batch as a vector-env ``info`` dictionary of arrays (same keys as :meth:`Episode.info`).
+
+        ``timing=True`` adds ``wall_time``, the batch time shared out per episode (s).
+        """
+        d: dict[str, Any] = {k: getattr(self, a) for k, a in INFO_FIELDS.items()}
+        if self.step_metrics is not None:
+            d.update(self.step_metrics)
+        if timing:
+            d["wall_time"] = np.full(len(self), self.wall_time_s / max(1, len(self)))
+        return d
