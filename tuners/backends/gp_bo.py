@@ -61,6 +61,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 from scipy.optimize import minimize
+from threadpoolctl import ThreadpoolController
 
 from tuners.gp.hyper import Hyper, fit_hyper
 from tuners.gp.posterior import Posterior, expected_improvement, expected_improvement_grad
@@ -69,6 +70,18 @@ from uuv_envs.validation import check_choice, check_int, check_real, did_you_mea
 __all__ = ["GPBO", "DEVIATIONS"]
 
 _WARM_MAXITER = 30  # L-BFGS-B iterations of a warm refit (each continues the previous one)
+_THREADS: ThreadpoolController | None = None
+
+
+def _one_blas_thread():
+    """One BLAS thread for an iteration: its matrices are small, extra threads only spin.
+
+    ``tuners.run_stage`` already limits the threads; this covers direct ask/tell use (about 0.1 ms).
+    """
+    global _THREADS
+    if _THREADS is None:
+        _THREADS = ThreadpoolController()
+    return _THREADS.limit(limits=1)
 
 #: Where gp-bo departs from MATLAB bayesopt's documented behaviour, and why (module docstring).
 DEVIATIONS: tuple[str, ...] = (
@@ -219,7 +232,8 @@ class GPBO:
         """One point, shape (1, d): a seed point, or the EI-plus choice."""
         if len(self._y) < self.n_seed_points:
             return self.rng.random((1, self.dim))
-        return self.next_point()[None, :]
+        with _one_blas_thread():
+            return self.next_point()[None, :]
 
     def tell(self, x: np.ndarray, cost: np.ndarray, log_cost: np.ndarray) -> None:
         """Record results; models ``cost`` (``transform="none"``) or ``log_cost`` (``"log"``)."""
