@@ -14,7 +14,8 @@ maximisation and the plus rule). Backends, all in the same run:
 * ``botorch`` (skipped without torch and botorch);
 * Optuna's ``GPSampler`` (needs torch; greenlet for its parallel L-BFGS), told the log cost.
 
-Prints one table (median, and mean including the refits and the first cold fit, in ms) and
+Prints one table (median, and mean including the refits and the first cold fit, in ms; wall
+time and the process's CPU time, which stays meaningful on a shared, oversubscribed machine) and
 optionally writes it to JSON. Set ``OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1``; BLAS and torch run
 on one thread here.
 """
@@ -71,27 +72,31 @@ class _Problem:
         )
 
 
-def time_optimizer(make: Callable[[], object], prob: _Problem, iterations: int) -> list[float]:
-    """Seconds of ask + tell per iteration of a tuners backend, after telling the bulk points."""
+def _clock() -> np.ndarray:
+    return np.array([time.perf_counter(), time.process_time()])
+
+
+def time_optimizer(make: Callable[[], object], prob: _Problem, iterations: int) -> np.ndarray:
+    """Wall and CPU seconds of ask + tell per iteration of a backend, shape (iterations, 2)."""
     opt = make()
     opt.tell(prob.u, prob.cost, prob.log_cost)
     times = []
     try:
         for _ in range(iterations):
-            t0 = time.perf_counter()
+            t0 = _clock()
             x = opt.ask(1)
-            times.append(time.perf_counter() - t0)
+            times.append(_clock() - t0)
             c, lc = prob.evaluate(x)
-            t0 = time.perf_counter()
+            t0 = _clock()
             opt.tell(x, c, lc)
-            times[-1] += time.perf_counter() - t0
+            times[-1] += _clock() - t0
     finally:
         opt.close()
-    return times
+    return np.array(times)
 
 
-def time_optuna_gp(prob: _Problem, iterations: int, seed: int) -> list[float]:
-    """Seconds of ask + tell per trial of Optuna's GPSampler, told the log cost."""
+def time_optuna_gp(prob: _Problem, iterations: int, seed: int) -> np.ndarray:
+    """Wall and CPU seconds of ask + tell per trial of Optuna's GPSampler (told the log cost)."""
     import optuna
     from optuna.distributions import FloatDistribution
 
@@ -107,15 +112,15 @@ def time_optuna_gp(prob: _Problem, iterations: int, seed: int) -> list[float]:
     )
     times = []
     for _ in range(iterations):
-        t0 = time.perf_counter()
+        t0 = _clock()
         trial = study.ask(dists)
-        times.append(time.perf_counter() - t0)
+        times.append(_clock() - t0)
         x = np.array([trial.params[k] for k in names])
         _, lc = prob.evaluate(x)
-        t0 = time.perf_counter()
+        t0 = _clock()
         study.tell(trial, float(lc[0]))
-        times[-1] += time.perf_counter() - t0
-    return times
+        times[-1] += _clock() - t0
+    return np.array(times)
 
 
 def _backends(prob: _Problem, seed: int, args) -> list[tuple[str, Callable[[], list[float]] | None, str]]:
@@ -213,23 +218,27 @@ def main(argv: list[str] | None = None) -> int:
                 if thunk is not None:
                     t = np.asarray(thunk())
                     row.update(
-                        iterations=len(t), ms_median=1e3 * float(np.median(t)), ms_mean=1e3 * float(np.mean(t)),
-                        ms_max=1e3 * float(np.max(t)),
+                        iterations=len(t),
+                        ms_median=1e3 * float(np.median(t[:, 0])),
+                        ms_mean=1e3 * float(np.mean(t[:, 0])),
+                        ms_max=1e3 * float(np.max(t[:, 0])),
+                        cpu_ms_median=1e3 * float(np.median(t[:, 1])),
+                        cpu_ms_mean=1e3 * float(np.mean(t[:, 1])),
                     )
                 results.append(row)
                 _print_row(row)
     print()
     print("optimiser overhead per iteration (ask + tell), one thread")
-    print("| case | n | backend | iterations | median [ms] | mean [ms] | max [ms] |")
-    print("|---|---|---|---|---|---|---|")
+    print("| case | n | backend | iterations | wall median [ms] | wall mean [ms] | CPU median [ms] | CPU mean [ms] |")
+    print("|---|---|---|---|---|---|---|---|")
     for r in results:
         if "ms_median" in r:
             print(
                 f"| {r['case']} | {r['n']} | {r['backend']} | {r['iterations']} | {r['ms_median']:.1f} | "
-                f"{r['ms_mean']:.1f} | {r['ms_max']:.0f} |"
+                f"{r['ms_mean']:.1f} | {r['cpu_ms_median']:.1f} | {r['cpu_ms_mean']:.1f} |"
             )
         else:
-            print(f"| {r['case']} | {r['n']} | {r['backend']} | - | - | - | {r['note']} |")
+            print(f"| {r['case']} | {r['n']} | {r['backend']} | - | - | - | - | {r['note']} |")
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(results, indent=2))
@@ -239,7 +248,8 @@ def main(argv: list[str] | None = None) -> int:
 def _print_row(r: dict) -> None:
     if "ms_median" in r:
         print(
-            f"  {r['case']}, n = {r['n']}: {r['backend']}: median {r['ms_median']:.1f} ms, mean {r['ms_mean']:.1f} ms",
+            f"  {r['case']}, n = {r['n']}: {r['backend']}: median {r['ms_median']:.1f} ms, mean {r['ms_mean']:.1f} ms "
+            f"(CPU {r['cpu_ms_median']:.1f}, {r['cpu_ms_mean']:.1f} ms)",
             flush=True,
         )
     else:
