@@ -6,7 +6,14 @@
 """
 
 from tuners.loop import StageContext, run_stage, stage_seed
-from tuners.optimizer import Optimizer, make_optimizer, optimizer_names, register_optimizer
+from tuners.optimizer import (
+    Optimizer,
+    check_options,
+    make_optimizer,
+    optimizer_names,
+    register_family,
+    register_optimizer,
+)
 from tuners.plans import PLANS, Plan, Stage, get_plan, load_plan, plan_names
 from tuners.results import ClosingEvaluation, Evaluation, PlanResult, StageResult
 from tuners.runner import closing_evaluation, run_plan
@@ -15,7 +22,9 @@ from tuners.space import SearchSpace
 __all__ = [
     "Optimizer",
     "register_optimizer",
+    "register_family",
     "make_optimizer",
+    "check_options",
     "optimizer_names",
     "Stage",
     "Plan",

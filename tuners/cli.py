@@ -1,6 +1,12 @@
 """``uuv-tune``: run a tuning plan with one optimiser, write a JSON record and figures.
 
 Example: ``uuv-tune --plan paper-staged --optimizer gp-bo --seed 0 --out runs/``
+
+The run folder is ``<out>/<plan>_<optimizer>_seed<seed>_<hash>``, the hash over the options,
+the budget scale and the closing cap, so that other options never overwrite a run. Each stage
+is written to ``stages/<stage>.json`` in it as soon as it finishes; Ctrl-C (SIGINT) or SIGTERM
+ends the run with exit code 130 and a message, and the same command run again resumes from the
+finished stages. Nothing is left behind by a run stopped before its first stage finished.
 """
 
 from __future__ import annotations
@@ -8,14 +14,51 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from tuners.checkpoint import StageStore, run_folder_name
 from tuners.optimizer import check_optimizer_name, check_options, optimizer_names
-from tuners.plans import get_plan, plan_names
+from tuners.plans import check_plan, get_plan, plan_names
 
-__all__ = ["main"]
+__all__ = ["main", "INTERRUPTED"]
+
+#: Exit code of an interrupted run (SIGINT or SIGTERM), as a shell reports Ctrl-C.
+INTERRUPTED = 130
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread like a Ctrl-C."""
+
+
+def _on_sigterm(signum, frame):  # pragma: no cover - exercised through a subprocess
+    raise _Terminated
+
+
+def _make_folder(path: Path) -> list[Path]:
+    """Create ``path`` and its missing parents; returns the folders created, deepest first."""
+    created = []
+    p = path
+    while not p.exists():
+        created.append(p)
+        if p.parent == p:
+            break
+        p = p.parent
+    path.mkdir(parents=True, exist_ok=True)
+    return created
+
+
+def _remove_if_empty(folders: list[Path]) -> None:
+    """Remove the folders this run created, deepest first, as long as they are empty."""
+    for f in folders:
+        if not f.exists():
+            continue
+        try:
+            f.rmdir()
+        except OSError:  # not empty (or not ours to remove): keep it and its parents
+            break
 
 
 def _options(text: str | None) -> dict:
@@ -58,6 +101,7 @@ def _summary(result) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``uuv-tune``; returns 0, or :data:`INTERRUPTED` after SIGINT/SIGTERM (argparse exits with 2)."""
     parser = argparse.ArgumentParser(prog="uuv-tune", description=__doc__.splitlines()[0])
     parser.add_argument("--plan", default="paper-staged", help=f"{', '.join(plan_names())} or a .toml plan file")
     parser.add_argument("--optimizer", default="gp-bo", help=", ".join(optimizer_names()))
@@ -82,33 +126,86 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.budget_scale != 1.0:
             plan = plan.with_budget_scale(args.budget_scale)
         check_options(optimizer, options)
-    except (TypeError, ValueError) as exc:
+        check_plan(plan)
+    except (TypeError, ValueError, ImportError) as exc:
         parser.error(str(exc))
-    run_dir = args.out / f"{plan.name}_{optimizer}_seed{args.seed}"
+    name = run_folder_name(
+        plan.name, optimizer, args.seed, options=options, budget_scale=args.budget_scale, closing_cap_s=args.closing_cap
+    )
+    run_dir = args.out / name
+    store = StageStore(run_dir)
+    fresh: list[str] = []
+    resumed: list[str] = []
+
+    def on_stage(result, was_resumed: bool) -> None:
+        (resumed if was_resumed else fresh).append(result.stage)
+
+    previous_int = signal.getsignal(signal.SIGINT)
+    try:  # from here on SIGTERM ends the run like Ctrl-C
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread: SIGTERM keeps its handler
+        previous = None
+    created: list[Path] = []
     try:
-        run_dir.mkdir(parents=True, exist_ok=True)
-        probe = run_dir / ".write-test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as exc:
-        parser.error(f"--out {str(args.out)!r} is not a writable folder: {exc.strerror}.")
+        try:
+            created = _make_folder(run_dir)
+            probe = run_dir / ".write-test"
+            probe.write_text("")
+            probe.unlink()
+        except OSError as exc:
+            _remove_if_empty(created)
+            parser.error(f"--out {str(args.out)!r} is not a writable folder: {exc.strerror}.")
+        earlier = [s.name for s in plan.stages if s.name in store.finished()]
+        if earlier:
+            print(f"uuv-tune: resuming in {run_dir}/ (stored stages: {', '.join(earlier)})", flush=True)
+
+        from tuners.runner import run_plan
+
+        result = run_plan(
+            plan,
+            optimizer,
+            seed=args.seed,
+            workers=args.workers,
+            options=options,
+            progress=not args.no_progress,
+            closing_cap_s=args.closing_cap,
+            checkpoint=run_dir,
+            on_stage=on_stage,
+        )
+    except KeyboardInterrupt as exc:
+        if previous is not None:  # a second Ctrl-C must not break the clean-up
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        what = "SIGTERM" if isinstance(exc, _Terminated) else "SIGINT"
+        kept = [s.name for s in plan.stages if s.name in store.finished()]
+        print(file=sys.stderr)
+        if kept:
+            print(
+                f"uuv-tune: interrupted ({what}). {len(kept)} of {len(plan.stages)} stages are saved in "
+                f"{store.folder}/ ({', '.join(kept)}); run the same command again to resume from them.",
+                file=sys.stderr,
+            )
+        else:
+            _remove_if_empty([run_dir / "stages", *created])
+            print(f"uuv-tune: interrupted ({what}) before any stage finished; nothing was saved.", file=sys.stderr)
+        return INTERRUPTED
+    except BaseException:
+        if not store.finished():
+            _remove_if_empty([run_dir / "stages", *created])
+        raise
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+            signal.signal(signal.SIGINT, previous_int)
 
     from tuners.figures import save_run_figures
-    from tuners.runner import run_plan
 
-    result = run_plan(
-        plan,
-        optimizer,
-        seed=args.seed,
-        workers=args.workers,
-        options=options,
-        progress=not args.no_progress,
-        closing_cap_s=args.closing_cap,
-    )
     path = result.save(run_dir / "result.json")
     figures = save_run_figures(result, run_dir)
     print()
     print(_summary(result))
+    if resumed:
+        print(f"\nresumed: {', '.join(resumed)} loaded from {store.folder}/, not rerun")
     print(f"\nwrote {path} and {', '.join(p.name for p in figures)} in {run_dir}/")
     return 0
 

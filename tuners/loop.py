@@ -89,8 +89,7 @@ class StageContext:
     @property
     def log_reward(self) -> bool:
         """True if the environment's reward is ``-log_cost`` (square) rather than ``-cost``."""
-        # probed through the env's public reward_of (cost 2, log cost 1): -1 means -log_cost
-        return self.env.reward_of(2.0, 1.0) == -1.0
+        return bool(self.env.log_reward)
 
     def evaluate(self, gains: np.ndarray) -> EpisodeBatch:
         """Simulate tuned gains of shape (k, d) (physical units) in one batched call."""
@@ -125,7 +124,7 @@ def run_stage(
     ----------
     stage : Stage
     optimizer : str
-        A registered backend name (``tuners.optimizer_names()``).
+        A backend name (``tuners.optimizer_names()``, or a ``'module:attribute'`` factory path).
     seed : int
         Run seed; the stage's own seed is :func:`stage_seed` of it.
     inherited : mapping, optional

@@ -9,6 +9,7 @@ the tuned attitude gains and the other position loops at zero) and ``paper-simul
 
 from __future__ import annotations
 
+import inspect
 import math
 import tomllib
 from collections.abc import Mapping, Sequence
@@ -18,19 +19,41 @@ from typing import Any
 
 import numpy as np
 
+from tuners.names import check_file_name, safe_file_name
+from tuners.paper import PATH_THRESHOLD, STAGED, SIMULTANEOUS, STEP_THRESHOLDS
+from uuv_envs.envs import ENV_IDS, UUVSquareEnv, UUVStepEnv
+from uuv_envs.gains import DOFS, loop_slots, search_box
 from uuv_envs.validation import did_you_mean
-from uuv_envs.envs import ENV_IDS
-from uuv_envs.gains import DOFS, loop_slice, search_box
 
-__all__ = ["Stage", "Plan", "PLANS", "get_plan", "load_plan", "plan_from_dict", "plan_names"]
+__all__ = ["Stage", "Plan", "PLANS", "get_plan", "load_plan", "plan_from_dict", "plan_names", "check_plan"]
 
-# SPEC 4.4: per-DOF thresholds of the step stages and of the path.
-PAPER_THRESHOLDS = {"x": 3.82, "y": 3.71, "z": 3.31, "roll": 2.14, "pitch": 2.67, "yaw": 2.54}
-PAPER_PATH_THRESHOLD = 6e21
+#: ``env_kwargs`` a stage may not set: the environment id and the stage's own fields set them.
+_SET_BY_STAGE = {"dof": "the environment id", "loops": "the stage's 'loops' field", "base_gains": "the stage's 'base_gains' field"}
 
 
 def _env_loops(env_id: str) -> tuple[str, ...]:
     return DOFS if env_id == "UUVSquare" else (env_id.split("-", 1)[1],)
+
+
+def _env_class(env_id: str) -> type:
+    return UUVSquareEnv if env_id == "UUVSquare" else UUVStepEnv
+
+
+def _check_env_kwargs(env_kwargs: dict[str, Any], env_id: str, owner: str) -> None:
+    """Every key must be an argument of the environment's constructor (checked by name only)."""
+    cls = _env_class(env_id)
+    params = [n for n, p in inspect.signature(cls).parameters.items() if p.kind is p.KEYWORD_ONLY]
+    valid = [n for n in params if n not in _SET_BY_STAGE]
+    for key in env_kwargs:
+        if key in _SET_BY_STAGE:
+            raise ValueError(
+                f"The 'env_kwargs' of {owner} cannot set {key!r}: {_SET_BY_STAGE[key]} sets it."
+            )
+        if key not in valid:
+            raise ValueError(
+                f"The 'env_kwargs' of {owner} hold {key!r}, which is not an argument of {cls.__name__} ({env_id}); "
+                f"its arguments are {', '.join(map(repr, valid))}." + did_you_mean(str(key), valid)
+            )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -76,8 +99,7 @@ class Stage:
 
     def __post_init__(self) -> None:
         owner = f"Stage {self.name!r}"
-        if not isinstance(self.name, str) or not self.name:
-            raise ValueError(f"The 'name' parameter of Stage must be a non-empty str. Got {self.name!r} instead.")
+        check_file_name(self.name, "name", "Stage")
         if self.env_id not in ENV_IDS:
             raise ValueError(
                 f"The 'env_id' parameter of {owner} must be one of {', '.join(ENV_IDS)}. Got {self.env_id!r} instead."
@@ -86,6 +108,7 @@ class Stage:
         if not isinstance(self.env_kwargs, Mapping):
             raise TypeError(f"The 'env_kwargs' parameter of {owner} must be a mapping. Got {self.env_kwargs!r} instead.")
         object.__setattr__(self, "env_kwargs", dict(self.env_kwargs))
+        _check_env_kwargs(self.env_kwargs, self.env_id, owner)
         loops = _env_loops(self.env_id) if self.loops is None else tuple(self.loops)
         bad = [d for d in loops if d not in DOFS]
         if bad or not loops or len(set(loops)) != len(loops):
@@ -144,8 +167,8 @@ class Stage:
 
     @property
     def slots(self) -> np.ndarray:
-        """Indices of the tuned gains in the 18-vector."""
-        return np.concatenate([np.arange(18)[loop_slice(d)] for d in self.loops])
+        """Indices of the tuned gains in the 18-vector (the environment's own, :func:`uuv_envs.gains.loop_slots`)."""
+        return loop_slots(self.loops)
 
 
 @dataclass(frozen=True)
@@ -160,6 +183,7 @@ class Plan:
     stages: tuple[Stage, ...]
 
     def __post_init__(self) -> None:
+        check_file_name(self.name, "name", "Plan")
         if not self.stages:
             raise ValueError(f"The 'stages' of Plan {self.name!r} must hold at least one Stage. Got () instead.")
         seen: set[str] = set()
@@ -208,7 +232,7 @@ class Plan:
 
 def _paper_staged() -> Plan:
     att = tuple(
-        Stage(name=d, env_id=f"UUVStep-{d}", max_evaluations=200, cost_threshold=PAPER_THRESHOLDS[d])
+        Stage(name=d, env_id=f"UUVStep-{d}", max_evaluations=200, cost_threshold=STEP_THRESHOLDS[d])
         for d in ("roll", "pitch", "yaw")
     )
     pos = tuple(
@@ -217,21 +241,21 @@ def _paper_staged() -> Plan:
             env_id=f"UUVStep-{d}",
             inherit=("roll", "pitch", "yaw"),
             max_evaluations=100,
-            cost_threshold=PAPER_THRESHOLDS[d],
+            cost_threshold=STEP_THRESHOLDS[d],
         )
         for d in ("x", "y", "z")
     )
-    return Plan(name="paper-staged", stages=att + pos)
+    return Plan(name=STAGED, stages=att + pos)
 
 
 def _paper_simultaneous() -> Plan:
     return Plan(
-        name="paper-simultaneous",
-        stages=(Stage(name="square", env_id="UUVSquare", max_evaluations=1000, cost_threshold=PAPER_PATH_THRESHOLD),),
+        name=SIMULTANEOUS,
+        stages=(Stage(name="square", env_id="UUVSquare", max_evaluations=1000, cost_threshold=PATH_THRESHOLD),),
     )
 
 
-PLANS: dict[str, Plan] = {"paper-staged": _paper_staged(), "paper-simultaneous": _paper_simultaneous()}
+PLANS: dict[str, Plan] = {STAGED: _paper_staged(), SIMULTANEOUS: _paper_simultaneous()}
 
 
 def plan_names() -> tuple[str, ...]:
@@ -274,7 +298,7 @@ def plan_from_dict(data: Mapping[str, Any], *, source: str = "plan") -> Plan:
     if unknown:
         key = sorted(unknown)[0]
         raise ValueError(f"{source}: unknown top-level field {key!r}." + did_you_mean(key, ("name", "stages")))
-    name = data.get("name", Path(source).stem)
+    name = data["name"] if "name" in data else safe_file_name(Path(source).stem)
     raw = data.get("stages")
     if not isinstance(raw, Sequence) or isinstance(raw, str) or not raw:
         raise ValueError(f"{source}: field 'stages' must be a non-empty array of tables ([[stages]]). Got {raw!r} instead.")
@@ -319,7 +343,7 @@ def plan_from_dict(data: Mapping[str, Any], *, source: str = "plan") -> Plan:
         except (TypeError, ValueError) as exc:
             raise type(exc)(f"{where}: {exc}") from None
     try:
-        return Plan(name=str(name), stages=tuple(stages))
+        return Plan(name=name, stages=tuple(stages))
     except (TypeError, ValueError) as exc:
         raise type(exc)(f"{source}: {exc}") from None
 
@@ -336,3 +360,19 @@ def load_plan(path: str | Path) -> Plan:
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"The plan file {str(path)!r} is not valid TOML: {exc}.") from None
     return plan_from_dict(data, source=str(path))
+
+
+def check_plan(plan: Plan) -> None:
+    """Build each stage's environment once (a few ms each), so that bad ``env_kwargs`` values fail now.
+
+    Raises the environment's own TypeError or ValueError, prefixed with the stage and plan names.
+    """
+    import gymnasium as gym
+
+    import uuv_envs  # noqa: F401  (registers the environments)
+
+    for st in plan.stages:
+        try:
+            gym.make(st.env_id, loops=st.loops, base_gains=st.base_gains, **st.env_kwargs).close()
+        except (TypeError, ValueError) as exc:
+            raise type(exc)(f"Stage {st.name!r} of plan {plan.name!r}: {exc}") from None

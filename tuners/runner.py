@@ -4,17 +4,20 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 import time
-from collections.abc import Mapping
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable, Mapping
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextlib import contextmanager, nullcontext
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from tuners.checkpoint import StageStore, stage_fingerprint
 from tuners.loop import run_stage
-from tuners.optimizer import check_optimizer_name
-from tuners.plans import Plan, Stage, get_plan
+from tuners.optimizer import check_optimizer_name, check_options
+from tuners.plans import Plan, Stage, check_plan, get_plan
 from tuners.results import ClosingEvaluation, PlanResult, StageResult
 from uuv_envs import MANUAL_GAINS, SquareTask, simulate
 from uuv_envs.gains import loop_slice
@@ -55,9 +58,34 @@ def worker_init() -> None:
         pass
 
 
+def _stage_worker_init() -> None:
+    """Initialiser of run_plan's workers: :func:`worker_init`, and SIGINT left to the parent.
+
+    A terminal's Ctrl-C reaches every process of the group; the parent ends the workers itself
+    (see :func:`_pool_closer`), so they ignore it rather than print tracebacks of their own.
+    """
+    worker_init()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _terminate(pool: ProcessPoolExecutor) -> None:
+    """End the pool's worker processes now (an interrupted run does not wait for its stages)."""
+    # ProcessPoolExecutor has no public way to stop running work before Python 3.14
+    # (terminate_workers); its _processes mapping is the documented-by-source way in.
+    for proc in list(getattr(pool, "_processes", {}).values()):
+        try:
+            proc.terminate()
+        except (OSError, AttributeError):  # pragma: no cover - already gone
+            pass
+
+
 @contextmanager
 def _pool_closer():
-    """Yields ``register(pool) -> pool``; shuts the registered pools down on exit."""
+    """Yields ``register(pool) -> pool``; shuts the registered pools down on exit.
+
+    On an exception (a KeyboardInterrupt included) the workers are terminated first, so that
+    the exit does not wait for the stages they are running.
+    """
     pools: list[ProcessPoolExecutor] = []
 
     def register(pool: ProcessPoolExecutor) -> ProcessPoolExecutor:
@@ -66,7 +94,12 @@ def _pool_closer():
 
     try:
         yield register
-    finally:
+    except BaseException:
+        for p in pools:
+            _terminate(p)
+            p.shutdown(wait=False, cancel_futures=True)
+        raise
+    else:
         for p in pools:
             p.shutdown(cancel_futures=True)
 
@@ -118,6 +151,8 @@ def run_plan(
     options: Mapping[str, Any] | None = None,
     progress: bool = False,
     closing_cap_s: float | None = 300.0,
+    checkpoint: str | Path | None = None,
+    on_stage: Callable[[StageResult, bool], None] | None = None,
 ) -> PlanResult:
     """Run every stage of ``plan`` with ``optimizer`` and evaluate the final gains.
 
@@ -126,7 +161,8 @@ def run_plan(
     plan : Plan or str
         A plan, a built-in plan name (``'paper-staged'``, ``'paper-simultaneous'``) or a TOML path.
     optimizer : str
-        A registered backend (``'gp-bo'``, ``'tpe'``, ``'cmaes'``, ``'random'``, ``'rl'`` or a user's).
+        A backend name (:func:`tuners.optimizer_names`: ``'gp-bo'``, ``'bo'``, ``'tpe'``, ``'cmaes'``,
+        ``'random'``, ``'rl'``, ``'optuna:<Sampler>'``, ...) or a user's ``'module:attribute'``.
     seed : int
         Run seed (each stage derives its own, see :func:`tuners.loop.stage_seed`).
     workers : int
@@ -140,10 +176,25 @@ def run_plan(
     closing_cap_s : float or None
         Cap of the closing square evaluation of the final gains and of the manual gains;
         None skips it.
+    checkpoint : path, optional
+        A run folder: each stage is written to ``<checkpoint>/stages/<stage>.json`` as soon as
+        it finishes, and a stage already stored there by the same definition, optimiser,
+        options, seed and inherited gains is loaded instead of run (:mod:`tuners.checkpoint`).
+        An interrupted run called again resumes, with the result of an uninterrupted run.
+    on_stage : callable, optional
+        Called as ``on_stage(result, resumed)`` for every stage when it is done (``resumed``:
+        loaded from ``checkpoint``).
 
     Returns
     -------
     PlanResult
+
+    Raises
+    ------
+    TypeError, ValueError
+        For bad arguments, bad backend options (:func:`tuners.optimizer.check_options`) or
+        stage environments that cannot be built (:func:`tuners.plans.check_plan`), before any
+        stage runs.
     """
     if isinstance(plan, str):
         plan = get_plan(plan)
@@ -154,40 +205,57 @@ def run_plan(
         raise ValueError(f"The 'workers' parameter of run_plan must be an int >= 1. Got {workers!r} instead.")
     if closing_cap_s is not None and not (math.isfinite(closing_cap_s) and closing_cap_s > 0):
         raise ValueError(f"The 'closing_cap_s' parameter of run_plan must be a float > 0 or None. Got {closing_cap_s!r} instead.")
+    options = dict(options or {})
+    check_options(optimizer, options)
+    check_plan(plan)
     t0 = time.perf_counter()
     done: dict[str, StageResult] = {}
-    options = dict(options or {})
+    store = StageStore(checkpoint) if checkpoint is not None else None
     pool = None
+
+    def finish(st: Stage, result: StageResult, fingerprint: str, resumed: bool) -> None:
+        if store is not None and not resumed:
+            store.save(result, fingerprint)
+        done[st.name] = result
+        if on_stage is not None:
+            on_stage(result, resumed)
+
     # worker processes start lazily (at submit) and must inherit one-thread settings
     with single_thread_env() if workers > 1 else nullcontext(), _pool_closer() as closer:
         for wave in plan.waves():
-            if workers > 1 and len(wave) > 1:
+            todo: list[tuple[Stage, dict[str, np.ndarray], str]] = []
+            for st in wave:
+                inherited = _inherited(st, done)
+                fp = stage_fingerprint(st, optimizer, seed, options, inherited)
+                stored = store.load(st.name, fp) if store is not None else None
+                if stored is not None:
+                    finish(st, stored, fp, True)
+                else:
+                    todo.append((st, inherited, fp))
+            if workers > 1 and len(todo) > 1:
                 if pool is None:
                     import multiprocessing as mp
 
                     pool = closer(
-                        ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"), initializer=worker_init)
+                        ProcessPoolExecutor(
+                            max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_stage_worker_init
+                        )
                     )
-                futures = [
+                running = {
                     pool.submit(
-                        run_stage,
-                        st,
-                        optimizer,
-                        seed=seed,
-                        inherited=_inherited(st, done),
-                        options=options,
-                        progress=progress,
-                        position=i,
-                    )
-                    for i, st in enumerate(wave)
-                ]
-                for st, fut in zip(wave, futures):
-                    done[st.name] = fut.result()
+                        run_stage, st, optimizer, seed=seed, inherited=inh, options=options, progress=progress, position=i
+                    ): (st, fp)
+                    for i, (st, inh, fp) in enumerate(todo)
+                }
+                while running:  # each stage is stored as soon as it finishes
+                    finished, _ = wait(running, return_when=FIRST_COMPLETED)
+                    for fut in finished:
+                        st, fp = running.pop(fut)
+                        finish(st, fut.result(), fp, False)
             else:
-                for st in wave:
-                    done[st.name] = run_stage(
-                        st, optimizer, seed=seed, inherited=_inherited(st, done), options=options, progress=progress
-                    )
+                for st, inh, fp in todo:
+                    r = run_stage(st, optimizer, seed=seed, inherited=inh, options=options, progress=progress)
+                    finish(st, r, fp, False)
     final = assemble_gains(plan, done)
     closing: tuple[ClosingEvaluation, ...] = ()
     if closing_cap_s is not None:

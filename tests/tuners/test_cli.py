@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import json
+import os
+import re
+import signal
 import subprocess
 import sys
+import time
 import tomllib
 from pathlib import Path
 
@@ -12,9 +16,16 @@ import pytest
 
 from tuners import PlanResult
 from tuners.cli import main
+from tuners.paper import REPORTED
 
 PNG = b"\x89PNG\r\n\x1a\n"
 ROOT = Path(__file__).resolve().parents[2]
+
+
+def _run_dir(out: Path, prefix: str) -> Path:
+    """The one run folder under ``out`` named ``<prefix>_<hash>``."""
+    (found,) = [p for p in out.iterdir() if re.fullmatch(re.escape(prefix) + r"_[0-9a-f]{8}", p.name)]
+    return found
 
 
 def _check_run_dir(run_dir: Path) -> PlanResult:
@@ -26,13 +37,19 @@ def _check_run_dir(run_dir: Path) -> PlanResult:
     return PlanResult.load(run_dir / "result.json")
 
 
-def test_paper_staged_end_to_end(tmp_path, capsys):
+#: The manual gains finish the square in 158.9 s in the paper (SPEC 6.4); 0.5 s (0.3 %) allows
+#: for the paper's one-decimal rounding and our integrator against Simulink's (the same
+#: tolerance as tests/tuners/test_runner.py::test_closing_evaluation_of_tuned_and_manual_gains).
+MANUAL_COMPLETION_TOLERANCE_S = 0.5
+
+
+def test_paper_staged_end_to_end_prints_the_manual_gains_papers_completion_time(tmp_path, capsys):
     code = main(
         ["--plan", "paper-staged", "--optimizer", "gp-bo", "--seed", "0", "--out", str(tmp_path), "--budget-scale", "0.05",
          "--no-progress", "--options", '{"transform": "log"}']
     )  # fmt: skip
     assert code == 0
-    run_dir = tmp_path / "paper-staged_gp-bo_seed0"
+    run_dir = _run_dir(tmp_path, "paper-staged_gp-bo_seed0")
     res = _check_run_dir(run_dir)
     assert res.plan == "paper-staged" and res.optimizer == "gp-bo" and res.seed == 0
     assert res.options == {"transform": "log"}
@@ -45,16 +62,18 @@ def test_paper_staged_end_to_end(tmp_path, capsys):
     for word in ("stage", "roll", "pitch", "yaw", "total", "closing square evaluation (cap 300 s)", "tuned", "manual"):
         assert word in out
     assert f"wrote {run_dir / 'result.json'}" in out
-    assert "completion 158.95 s" in out  # the manual gains on the square (paper: 158.9 s)
+    (manual,) = re.findall(r"manual .*completion ([0-9.]+) s", out)
+    assert float(manual) == pytest.approx(REPORTED["manual"]["completion_s"], abs=MANUAL_COMPLETION_TOLERANCE_S)
+    assert sorted(p.stem for p in (run_dir / "stages").glob("*.json")) == sorted(s.stage for s in res.stages)
 
 
-def test_paper_simultaneous_end_to_end(tmp_path, capsys):
+def test_paper_simultaneous_end_to_end_with_a_shorter_closing_cap(tmp_path, capsys):
     code = main(
         ["--plan", "paper-simultaneous", "--optimizer", "cmaes", "--seed", "2", "--out", str(tmp_path),
          "--budget-scale", "0.05", "--no-progress", "--closing-cap", "200"]
     )  # fmt: skip
     assert code == 0
-    res = _check_run_dir(tmp_path / "paper-simultaneous_cmaes_seed2")
+    res = _check_run_dir(_run_dir(tmp_path, "paper-simultaneous_cmaes_seed2"))
     (s,) = res.stages
     assert s.env_id == "UUVSquare" and s.max_evaluations == 50 and s.n_evaluations == 50
     assert res.closing[0].cap_s == 200.0
@@ -70,7 +89,7 @@ def test_toml_plan_through_the_cli(tmp_path):
         main(["--plan", str(plan), "--optimizer", "random", "--out", str(tmp_path / "o"), "--no-progress", "--closing-cap", "50"])
         == 0
     )
-    res = _check_run_dir(tmp_path / "o" / "mine_random_seed0")
+    res = _check_run_dir(_run_dir(tmp_path / "o", "mine_random_seed0"))
     assert res.stages[0].n_evaluations == 4
 
 
@@ -136,6 +155,187 @@ def test_plan_file_type_error_exits_with_code_2(tmp_path, capsys, value):
     _fails(["--plan", str(plan), "--out", str(tmp_path / "o")], capsys, must_name="'max_evaluations'")
 
 
-@pytest.mark.parametrize("options, name", [('{"transform": "cube"}', "'transform'"), ('{"trasnform": "log"}', "trasnform")])
-def test_bad_backend_options_exit_with_code_2(tmp_path, capsys, options, name):
-    _fails(["--options", options, "--budget-scale", "0.05", "--out", str(tmp_path), "--no-progress"], capsys, must_name=name)
+@pytest.mark.parametrize(
+    "optimizer, options, message",
+    [
+        ("gp-bo", '{"transform": "cube"}', "'transform'"),
+        ("gp-bo", '{"trasnform": "log"}', "'trasnform' is not an option"),
+        ("cmaes", '{"population_size": 0}',
+         "The 'population_size' parameter of CMAES must be an int in the range [2, inf). Got 0 instead."),
+        ("cmaes", '{"population_size": "16"}', "The 'population_size' parameter of CMAES must be an int. Got '16'"),
+        ("cmaes", '{"popsize": 8}', "its options are 'sigma0', 'population_size'. Did you mean 'population_size'?"),
+        ("optuna:GPSampler", '{"sampler_options": {"n_startup": 3}}', "Did you mean 'n_startup_trials'?"),
+        ("optuna:GridSampler", "{}", "optuna:GridSampler is not offered"),
+    ],
+)  # fmt: skip
+def test_bad_backend_options_exit_with_code_2_and_leave_nothing(tmp_path, capsys, optimizer, options, message):
+    args = ["--optimizer", optimizer, "--options", options, "--budget-scale", "0.05", "--out", str(tmp_path / "o")]
+    _fails([*args, "--no-progress"], capsys, must_name=message)
+    assert not (tmp_path / "o").exists()
+
+
+# --------------------------------------------------------------------------- plan files
+
+
+@pytest.fixture
+def no_figures(monkeypatch):
+    """Skip the figures (about 5 s a run on a busy machine) in tests about folders and stages."""
+    import tuners.figures
+
+    monkeypatch.setattr(tuners.figures, "save_run_figures", lambda result, run_dir: [])
+
+
+def _plan_file(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "plan.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ('name = "../../evil"\n[[stages]]\nname = "a"\nenv = "UUVStep-roll"\nmax_evaluations = 3\n',
+         "'name' parameter of Plan must be a file name"),
+        ('name = "p"\n[[stages]]\nname = "../a"\nenv = "UUVStep-roll"\nmax_evaluations = 3\n',
+         "'name' parameter of Stage must be a file name"),
+        ('name = "p"\n[[stages]]\nname = "a"\nenv = "UUVStep-roll"\nenv_kwargs = { duraton_s = 5.0 }\nmax_evaluations = 3\n',
+         "'duraton_s', which is not an argument of UUVStepEnv"),
+        ('name = "p"\n[[stages]]\nname = "a"\nenv = "UUVStep-roll"\nenv_kwargs = { dt = -1.0 }\nmax_evaluations = 3\n',
+         "Stage 'a' of plan 'p'"),
+    ],
+)  # fmt: skip
+def test_unsafe_names_and_bad_env_kwargs_exit_with_code_2_and_write_nothing(tmp_path, capsys, text, message):
+    plan = _plan_file(tmp_path, text)
+    out = tmp_path / "deep" / "out"
+    _fails(["--plan", str(plan), "--optimizer", "random", "--out", str(out), "--no-progress"], capsys, must_name=message)
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["plan.toml"]  # nothing inside or outside --out
+
+
+def test_the_run_folder_depends_on_options_budget_scale_and_cap(tmp_path, no_figures):
+    plan = _plan_file(
+        tmp_path, 'name = "p"\n[[stages]]\nname = "a"\nenv = "UUVStep-roll"\nenv_kwargs = { duration_s = 5.0 }\nmax_evaluations = 4\n'
+    )
+    base = ["--plan", str(plan), "--optimizer", "cmaes", "--out", str(tmp_path / "o"), "--no-progress", "--closing-cap", "20"]
+    runs = [["--options", '{"population_size": 4}'], ["--options", '{"population_size": 5}'], ["--closing-cap", "21"]]
+    for extra in runs:
+        assert main([*base, *extra]) == 0
+    folders = sorted((tmp_path / "o").iterdir())
+    assert len(folders) == len(runs) and all(f.name.startswith("p_cmaes_seed0_") for f in folders)
+    assert main([*base, "--options", '{"population_size": 4}']) == 0  # the same arguments: the same folder
+    assert len(list((tmp_path / "o").iterdir())) == len(runs)
+
+
+class _Broken:
+    """A backend whose first ask fails (a run that stops before any stage finishes)."""
+
+    def __init__(self, *, context, seed):
+        pass
+
+    def ask(self, n):
+        raise RuntimeError("broken backend")
+
+    def tell(self, x, cost, log_cost):  # pragma: no cover
+        pass
+
+    def close(self):
+        pass
+
+
+def test_a_run_that_fails_before_any_stage_finishes_leaves_no_folder(tmp_path):
+    with pytest.raises(RuntimeError, match="broken backend"):
+        main(["--plan", "paper-staged", "--optimizer", f"{__name__}:_Broken", "--out", str(tmp_path / "a" / "b"),
+              "--no-progress", "--budget-scale", "0.05"])  # fmt: skip
+    assert list(tmp_path.iterdir()) == []
+
+
+# --------------------------------------------------------------------------- interruption and resume
+
+#: Stage 'a' (10 quick evaluations) finishes at once; stage 'b' (120 evaluations of 10 s pitch
+#: steps, about 1 s here) inherits from it and is running when the signal arrives.
+RESUME_PLAN = """\
+name = "resume"
+[[stages]]
+name = "a"
+env = "UUVStep-roll"
+env_kwargs = { duration_s = 5.0 }
+max_evaluations = 10
+[[stages]]
+name = "b"
+env = "UUVStep-pitch"
+env_kwargs = { duration_s = 10.0 }
+inherit = ["a"]
+max_evaluations = 120
+"""
+
+
+def _start(args: list[str]) -> subprocess.Popen:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.Popen(
+        [sys.executable, "-m", "tuners", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        cwd=ROOT,
+        start_new_session=True,  # its own process group, as a terminal's foreground job
+    )
+
+
+def _wait_for(path_glob, out: Path, proc: subprocess.Popen, timeout: float = 120.0) -> None:
+    t0 = time.monotonic()
+    while not list(out.glob(path_glob)):
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() - t0 < timeout, f"{path_glob} did not appear"
+        time.sleep(0.02)
+
+
+def test_sigint_saves_finished_stages_and_a_rerun_resumes_to_the_uninterrupted_result(tmp_path, capsys, no_figures):
+    plan = _plan_file(tmp_path, RESUME_PLAN)
+    args = ["--plan", str(plan), "--optimizer", "cmaes", "--seed", "3", "--no-progress", "--closing-cap", "20"]
+    out = tmp_path / "out"
+    proc = _start([*args, "--out", str(out)])
+    try:
+        _wait_for("*/stages/a.json", out, proc)
+        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C reaches the whole foreground group
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:  # pragma: no cover - only if the run hung
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    run_dir = _run_dir(out, "resume_cmaes_seed3")
+    assert "interrupted (SIGINT). 1 of 2 stages are saved" in err and "run the same command again" in err
+    assert [p.name for p in (run_dir / "stages").iterdir()] == ["a.json"] and not (run_dir / "result.json").exists()
+    saved = (run_dir / "stages" / "a.json").read_text()
+
+    assert main([*args, "--out", str(out)]) == 0  # the same command resumes
+    printed = capsys.readouterr().out
+    assert "resuming in" in printed and "resumed: a loaded from" in printed
+    assert (run_dir / "stages" / "a.json").read_text() == saved  # loaded, not rerun
+    resumed = PlanResult.load(run_dir / "result.json")
+
+    assert main([*args, "--out", str(tmp_path / "fresh")]) == 0  # uninterrupted
+    fresh = PlanResult.load(_run_dir(tmp_path / "fresh", "resume_cmaes_seed3") / "result.json")
+    for a, b in zip(resumed.stages, fresh.stages, strict=True):
+        assert [(e.gains, e.cost) for e in a.evaluations] == [(e.gains, e.cost) for e in b.evaluations]
+    assert resumed.final_gains == fresh.final_gains
+    assert [c.cost for c in resumed.closing] == [c.cost for c in fresh.closing]
+
+
+def test_sigterm_before_any_stage_finishes_ends_cleanly_and_leaves_no_folder(tmp_path):
+    plan = _plan_file(tmp_path, RESUME_PLAN.replace("max_evaluations = 10", "max_evaluations = 5000", 1))
+    out = tmp_path / "new" / "out"
+    proc = _start(["--plan", str(plan), "--optimizer", "cmaes", "--no-progress", "--out", str(out)])
+    try:
+        _wait_for("*", out, proc)  # the run folder exists: the stage is running
+        time.sleep(0.5)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:  # pragma: no cover
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "interrupted (SIGTERM) before any stage finished; nothing was saved" in err
+    assert not (tmp_path / "new").exists()

@@ -12,7 +12,7 @@ from tests.tuners.conftest import SHORT_SQUARE, SHORT_STEP, short_step
 from tuners import SearchSpace, Stage, StageContext, run_stage, stage_seed
 from tuners.optimizer import _REGISTRY
 from uuv_envs import PlantConfig, StepTask, simulate
-from uuv_envs._kernel import crash_penalty
+from uuv_envs.kernel.packing import crash_penalty
 
 # --------------------------------------------------------------------------- bad input
 

@@ -116,8 +116,18 @@ def test_waves_follow_dependencies():
         ({"inherit": "roll"}, TypeError, "'inherit'"),
         ({"env_kwargs": 5}, TypeError, "'env_kwargs'"),
         ({"name": ""}, ValueError, "'name'"),
+        ({"name": "../x"}, ValueError, "'name' parameter of Stage must be a file name"),
+        ({"name": "a/b"}, ValueError, "'name'"),
+        ({"name": ".hidden"}, ValueError, "'name'"),
+        ({"name": 3}, TypeError, "'name'"),
+        ({"env_kwargs": {"duraton_s": 5.0}}, ValueError,
+         r"'duraton_s', which is not an argument of UUVStepEnv.*'duration_s'.*Did you mean 'duration_s'\?"),
+        ({"env_kwargs": {"loops": ("roll",)}}, ValueError, "cannot set 'loops'"),
+        ({"env_kwargs": {"base_gains": (0.0,) * 18}}, ValueError, "cannot set 'base_gains'"),
+        ({"env_id": "UUVSquare", "loops": None, "env_kwargs": {"duration_s": 5.0}}, ValueError,
+         r"not an argument of UUVSquareEnv.*Did you mean 'max_duration_s'\?"),
     ],
-)
+)  # fmt: skip
 def test_stage_refuses_bad_fields_by_name(kwargs, exc, pattern):
     args = {"name": "s", "env_id": "UUVStep-roll", "max_evaluations": 5, **kwargs}
     with pytest.raises(exc, match=pattern):
@@ -143,6 +153,31 @@ def test_stage_normalises_its_fields():
     assert st.box == ((0.0, 1.0),) * 6 and st.initial_points == ((0.5,) * 6,)
     assert st.base_gains == tuple(float(v) for v in range(18))
     np.testing.assert_array_equal(st.slots, [0, 1, 2, 15, 16, 17])
+
+
+@pytest.mark.parametrize("name", ["../../evil", "/etc/x", "..", "a b", "ok\n"])
+def test_plan_names_must_be_safe_file_names(name):
+    st = Stage(name="a", env_id="UUVStep-roll", max_evaluations=3)
+    with pytest.raises(ValueError, match="'name' parameter of Plan must be a file name"):
+        Plan(name, (st,))
+
+
+def test_check_plan_builds_each_environment_once_and_names_the_stage():
+    from tuners.plans import check_plan
+
+    good = Stage(name="a", env_id="UUVStep-roll", max_evaluations=3, env_kwargs={"duration_s": 5.0})
+    bad = Stage(name="b", env_id="UUVStep-yaw", max_evaluations=3, env_kwargs={"dt": -1.0})
+    check_plan(Plan("p", (good,)))
+    with pytest.raises(ValueError, match=r"Stage 'b' of plan 'p':.*'dt'"):
+        check_plan(Plan("p", (good, bad)))
+
+
+def test_paper_plans_use_the_thresholds_of_tuners_paper():
+    from tuners.paper import PATH_THRESHOLD, STEP_THRESHOLDS
+
+    for st in get_plan("paper-staged").stages:
+        assert st.cost_threshold == STEP_THRESHOLDS[st.name]
+    assert get_plan("paper-simultaneous").stages[0].cost_threshold == PATH_THRESHOLD
 
 
 def test_plan_refuses_duplicates_and_bad_dependencies():
@@ -238,6 +273,9 @@ def test_plan_name_defaults_to_the_file_stem(tmp_path):
     path = tmp_path / "my-plan.toml"
     path.write_text(SMALL_PLAN.replace('name = "small"\n', "", 1))
     assert load_plan(path).name == "my-plan"
+    odd = tmp_path / "my plan (v2).toml"  # a stem that is no safe file name is made one
+    odd.write_text(SMALL_PLAN.replace('name = "small"\n', "", 1))
+    assert load_plan(odd).name == "my-plan-v2-"
 
 
 _BASE = """\

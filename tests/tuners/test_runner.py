@@ -211,3 +211,82 @@ def test_run_plan_refuses_bad_arguments(kwargs, exc, pattern):
     args = {"plan": "paper-staged", "optimizer": "random", **kwargs}
     with pytest.raises(exc, match=pattern):
         run_plan(args.pop("plan"), args.pop("optimizer"), **args)
+
+
+# --------------------------------------------------------------------------- checkpoints
+
+
+def _two_stage_plan(budget=6):
+    return Plan(
+        "ckpt",
+        (
+            Stage(name="a", env_id="UUVStep-roll", env_kwargs=SHORT_STEP, max_evaluations=budget),
+            Stage(name="b", env_id="UUVStep-x", env_kwargs=SHORT_STEP, max_evaluations=budget, inherit=("a",)),
+        ),
+    )
+
+
+def test_checkpoint_stores_each_stage_and_a_second_call_loads_them(tmp_path):
+    seen = []
+    first = run_plan(_two_stage_plan(), "cmaes", seed=2, closing_cap_s=None, checkpoint=tmp_path,
+                     on_stage=lambda r, resumed: seen.append((r.stage, resumed)))  # fmt: skip
+    assert seen == [("a", False), ("b", False)]
+    assert sorted(p.name for p in (tmp_path / "stages").iterdir()) == ["a.json", "b.json"]
+    seen.clear()
+    again = run_plan(_two_stage_plan(), "cmaes", seed=2, closing_cap_s=None, checkpoint=tmp_path,
+                     on_stage=lambda r, resumed: seen.append((r.stage, resumed)))  # fmt: skip
+    assert seen == [("a", True), ("b", True)]
+    assert again.stages == first.stages and again.final_gains == first.final_gains
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"seed": 3},
+        {"options": {"population_size": 5}},
+        {"plan": _two_stage_plan(budget=7)},
+    ],
+)
+def test_a_stored_stage_made_otherwise_is_rerun(tmp_path, change):
+    run_plan(_two_stage_plan(), "cmaes", seed=2, closing_cap_s=None, checkpoint=tmp_path)
+    kw = {"seed": 2, "options": None, "plan": _two_stage_plan(), **change}
+    seen = []
+    res = run_plan(kw.pop("plan"), "cmaes", closing_cap_s=None, checkpoint=tmp_path,
+                   on_stage=lambda r, resumed: seen.append(resumed), **kw)  # fmt: skip
+    assert seen == [False, False]
+    plain = run_plan(_two_stage_plan(budget=7) if "plan" in change else _two_stage_plan(), "cmaes", closing_cap_s=None,
+                     **{k: v for k, v in {"seed": 2, "options": None, **change}.items() if k != "plan"})  # fmt: skip
+    assert [(e.gains, e.cost) for e in res.stages[1].evaluations] == [(e.gains, e.cost) for e in plain.stages[1].evaluations]
+
+
+def test_a_damaged_stage_file_is_rerun_and_the_result_unchanged(tmp_path):
+    first = run_plan(_two_stage_plan(), "random", seed=1, closing_cap_s=None, checkpoint=tmp_path)
+    (tmp_path / "stages" / "b.json").write_text('{"fingerprint": ')  # truncated
+    seen = []
+    again = run_plan(_two_stage_plan(), "random", seed=1, closing_cap_s=None, checkpoint=tmp_path,
+                     on_stage=lambda r, resumed: seen.append(resumed))  # fmt: skip
+    assert seen == [True, False]
+    assert [e.gains for e in again.stages[1].evaluations] == [e.gains for e in first.stages[1].evaluations]
+
+
+def test_two_workers_store_and_resume_a_wave(tmp_path):
+    """Stages of one wave run in worker processes, are stored as they finish, then are loaded."""
+    plan = Plan(
+        "wave",
+        tuple(Stage(name=d, env_id=f"UUVStep-{d}", env_kwargs=SHORT_STEP, max_evaluations=5) for d in ("roll", "yaw")),
+    )
+    a = run_plan(plan, "random", seed=0, workers=2, closing_cap_s=None, checkpoint=tmp_path)
+    assert sorted(p.name for p in (tmp_path / "stages").iterdir()) == ["roll.json", "yaw.json"]
+    seen = []
+    b = run_plan(plan, "random", seed=0, workers=2, closing_cap_s=None, checkpoint=tmp_path,
+                 on_stage=lambda r, resumed: seen.append(resumed))  # fmt: skip
+    assert seen == [True, True] and a.stages == b.stages
+
+
+def test_run_plan_checks_options_and_environments_before_any_stage(tmp_path):
+    bad_env = Plan("p", (Stage(name="a", env_id="UUVStep-roll", env_kwargs={"dt": -1.0}, max_evaluations=3),))
+    with pytest.raises(ValueError, match="Stage 'a' of plan 'p'"):
+        run_plan(bad_env, "random", checkpoint=tmp_path)
+    with pytest.raises(ValueError, match="population_size"):
+        run_plan(_two_stage_plan(), "cmaes", options={"population_size": 1}, checkpoint=tmp_path)
+    assert list(tmp_path.iterdir()) == []

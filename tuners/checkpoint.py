@@ -1,0 +1,127 @@
+"""Run folders and finished stages on disk, so that an interrupted plan resumes where it stopped.
+
+A run folder is named after the plan, the optimiser, the seed and a short hash of everything else
+that changes the result (the options, the budget scale, the closing cap), so that runs with other
+options never overwrite each other. Each finished stage is written atomically (a temporary file,
+then a rename) to ``stages/<stage>.json`` with a fingerprint of what produced it: the stage's
+definition, the optimiser, its options, the run seed and the gains it inherited. A stage file is
+reused only when its fingerprint matches, so a resumed run gives the result of an uninterrupted
+one (stage seeds depend only on the run seed and the stage name, :func:`tuners.loop.stage_seed`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tuners.names import safe_file_name
+from tuners.results import SCHEMA_VERSION, StageResult
+
+__all__ = ["short_hash", "run_folder_name", "stage_fingerprint", "StageStore"]
+
+
+def _canonical(value: Any) -> str:
+    """Deterministic JSON of plain data (anything else by its repr)."""
+
+    def default(v: Any) -> Any:
+        if isinstance(v, np.ndarray):
+            return v.tolist()
+        if isinstance(v, np.generic):
+            return v.item()
+        return repr(v)
+
+    return json.dumps(value, sort_keys=True, default=default, separators=(",", ":"))
+
+
+def short_hash(value: Any, n: int = 8) -> str:
+    """The first ``n`` hex digits of the SHA-256 of ``value``'s canonical JSON."""
+    return hashlib.sha256(_canonical(value).encode()).hexdigest()[:n]
+
+
+def run_folder_name(
+    plan: str,
+    optimizer: str,
+    seed: int,
+    *,
+    options: Mapping[str, Any],
+    budget_scale: float,
+    closing_cap_s: float | None,
+) -> str:
+    """``<plan>_<optimizer>_seed<seed>_<hash>``, the hash over the optimiser, options, budget scale and cap.
+
+    ``plan`` must already be a safe file name (:func:`tuners.names.check_file_name`); the
+    optimiser name is made one (``optuna:TPESampler`` -> ``optuna-TPESampler``), and the full
+    name is in the hash, so two optimisers never share a folder.
+    """
+    h = short_hash(
+        {"optimizer": optimizer, "options": dict(options), "budget_scale": float(budget_scale), "closing_cap_s": closing_cap_s}
+    )
+    return f"{plan}_{safe_file_name(optimizer)}_seed{int(seed)}_{h}"
+
+
+def stage_fingerprint(
+    stage: Any, optimizer: str, seed: int, options: Mapping[str, Any], inherited: Mapping[str, np.ndarray]
+) -> str:
+    """A hash of everything that determines a stage's result (see the module docstring)."""
+    return short_hash(
+        {
+            "schema_version": SCHEMA_VERSION,
+            "stage": dataclasses.asdict(stage),
+            "optimizer": optimizer,
+            "seed": int(seed),
+            "options": dict(options),
+            "inherited": {k: [float(v) for v in g] for k, g in sorted(inherited.items())},
+        },
+        n=16,
+    )
+
+
+class StageStore:
+    """Finished stages of one run, one JSON file each under ``<root>/stages/``.
+
+    Parameters
+    ----------
+    root : path
+        The run folder; ``stages/`` is created on the first :meth:`save`.
+    """
+
+    def __init__(self, root: str | Path) -> None:
+        self.root = Path(root)
+        self.folder = self.root / "stages"
+
+    def path(self, stage_name: str) -> Path:
+        """Where the stage is stored (its name is a safe file name, see :mod:`tuners.names`)."""
+        return self.folder / f"{stage_name}.json"
+
+    def save(self, result: StageResult, fingerprint: str) -> Path:
+        """Write ``result`` atomically: a temporary file in the same folder, then a rename."""
+        self.folder.mkdir(parents=True, exist_ok=True)
+        path = self.path(result.stage)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps({"fingerprint": fingerprint, "result": result.to_dict()}, indent=1))
+        os.replace(tmp, path)
+        return path
+
+    def load(self, stage_name: str, fingerprint: str) -> StageResult | None:
+        """The stored stage if its fingerprint matches; None if absent, damaged or made otherwise."""
+        path = self.path(stage_name)
+        try:
+            data = json.loads(path.read_text())
+            if data.get("fingerprint") != fingerprint:
+                return None
+            return StageResult.from_dict(data["result"])
+        except (OSError, ValueError, KeyError, TypeError, AttributeError):
+            return None
+
+    def finished(self) -> list[str]:
+        """Names of the stages stored so far (whatever their fingerprint)."""
+        if not self.folder.is_dir():
+            return []
+        return sorted(p.stem for p in self.folder.glob("*.json"))
