@@ -27,6 +27,8 @@ INFO_FIELDS: dict[str, str] = {
     "duration": "duration_s",
     "thrust_effort": "thrust_effort_ns",
     "path_iae": "path_iae",
+    "ise": "ise",
+    "itae": "itae",
     "waypoints_reached": "waypoints_reached",
     "switch_times": "switch_times_s",
 }
@@ -129,6 +131,11 @@ class Episode:
     path_iae : float
         Integral of the (weighted) L1 tracking error without the e^t weight (square) or the IAE
         (step).
+    ise : float
+        Integral of the (weighted) squared tracking error, m^2 s or deg^2 s (for a step, of the
+        stepped DOF).
+    itae : float
+        Integral of time times the (weighted) absolute tracking error, m s^2 or deg s^2.
     waypoints_reached : int
         Number of waypoints reached (square; 0 for steps).
     switch_times_s : tuple of float
@@ -150,6 +157,8 @@ class Episode:
     duration_s: float
     thrust_effort_ns: float
     path_iae: float
+    ise: float
+    itae: float
     waypoints_reached: int
     switch_times_s: tuple[float, ...]
     step_metrics: StepMetrics | None
@@ -192,6 +201,8 @@ class EpisodeBatch:
     duration_s: np.ndarray
     thrust_effort_ns: np.ndarray
     path_iae: np.ndarray
+    ise: np.ndarray
+    itae: np.ndarray
     waypoints_reached: np.ndarray
     switch_times_s: np.ndarray
     step_metrics: dict[str, np.ndarray] | None
@@ -216,6 +227,8 @@ class EpisodeBatch:
             duration_s=t_end,
             thrust_effort_ns=out[:, L.O_EFFORT].copy(),
             path_iae=out[:, L.O_PATH_IAE].copy(),
+            ise=out[:, L.O_ISE].copy(),
+            itae=out[:, L.O_ITAE].copy(),
             waypoints_reached=np.zeros(m, dtype=int) if step else out[:, L.O_N_WP].astype(int),
             switch_times_s=np.zeros((m, 0)) if step else switch.copy(),
             step_metrics={k: out[:, _METRIC_SLOTS[a]].copy() for k, a in STEP_METRIC_FIELDS.items()} if step else None,
@@ -237,6 +250,8 @@ class EpisodeBatch:
             duration_s=float(self.duration_s[i]),
             thrust_effort_ns=float(self.thrust_effort_ns[i]),
             path_iae=float(self.path_iae[i]),
+            ise=float(self.ise[i]),
+            itae=float(self.itae[i]),
             waypoints_reached=int(self.waypoints_reached[i]),
             switch_times_s=tuple(float(s) for s in self.switch_times_s[i]),
             step_metrics=metrics,

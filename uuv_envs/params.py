@@ -266,6 +266,14 @@ class PlantConfig:
         with its position loops off is not a crash.
     runaway_speed : float
         An episode whose body velocity (m/s or rad/s) exceeds this in any component is ``crashed``.
+    measurement_noise_std : tuple of 6 floats
+        Standard deviation of white noise on the six controlled outputs as the controller sees
+        them, ``[x, y, z (m), roll, pitch, yaw (deg)]``: drawn at every control instant (400 Hz)
+        and held over the period, seeded per episode (``simulate(..., noise_seed=)``). The costs
+        and the guidance use the true outputs. Zero (no noise) in the original.
+    measurement_delay_s : float
+        Extra delay of the measurements the controller sees, s; a whole number of control periods
+        (0 in the original, whose only delay is the one-sample command hold).
     """
 
     vehicle: VehicleParams = field(default_factory=VehicleParams)
@@ -282,6 +290,8 @@ class PlantConfig:
     command_delay: bool = True
     runaway_position_m: float = 1.0e3
     runaway_speed: float = 1.0e2
+    measurement_noise_std: tuple[float, ...] = (0.0,) * 6
+    measurement_delay_s: float = 0.0
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
@@ -304,6 +314,21 @@ class PlantConfig:
         check_real(self.runaway_speed, "runaway_speed", owner, low=0.0, low_open=True)
         if not isinstance(self.command_delay, bool):
             raise TypeError(f"The 'command_delay' parameter of {owner} must be a bool. Got {self.command_delay!r} instead.")
+        object.__setattr__(
+            self, "measurement_noise_std", check_vector(self.measurement_noise_std, "measurement_noise_std", owner, 6, low=0.0)
+        )
+        delay = check_real(self.measurement_delay_s, "measurement_delay_s", owner, low=0.0)
+        periods = delay / self.control_period_s
+        if abs(periods - round(periods)) > 1e-6 * max(1.0, periods):
+            raise ValueError(
+                f"The 'measurement_delay_s' parameter of {owner} must be a whole number of control periods "
+                f"({self.control_period_s:g} s). Got {self.measurement_delay_s!r} instead."
+            )
+
+    @property
+    def measurement_delay_samples(self) -> int:
+        """The extra measurement delay in control periods."""
+        return int(round(self.measurement_delay_s / self.control_period_s))
 
     @classmethod
     def sound(cls, **changes: object) -> PlantConfig:

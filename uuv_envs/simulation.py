@@ -24,7 +24,7 @@ import numpy as np
 
 from uuv_envs import kernel as K
 from uuv_envs.episode import Episode, EpisodeBatch, StepMetrics, Trail
-from uuv_envs.gains import GAIN_LABELS, N_GAINS
+from uuv_envs.gains import GAIN_LABELS
 from uuv_envs.kernel import layout as L
 from uuv_envs.params import PlantConfig
 from uuv_envs.tasks import SquareTask, StepTask, Task
@@ -207,10 +207,17 @@ def _interruptible(call: Callable[[np.ndarray], None], total_steps: int) -> None
         raise error[0]
 
 
-def run_problem(gains: np.ndarray, prob: Problem, *, record_trail: bool = False) -> Episode:
+def _check_seed(seed: object, owner: str) -> int:
+    from uuv_envs.validation import check_int
+
+    return check_int(seed, "noise_seed", owner, low=0, high=2**32 - 1)
+
+
+def run_problem(gains: np.ndarray, prob: Problem, *, record_trail: bool = False, noise_seed: int = 0) -> Episode:
     """One episode of a packed problem with already validated gains (shape (18,), float64).
 
     The fast path of the environments; :func:`simulate` validates and then calls this.
+    ``noise_seed`` seeds the measurement noise (if the plant has any).
     """
     n_thr = prob.plant.thrusters.n_thrusters
     n_rec = prob.n_record if record_trail else 0
@@ -223,7 +230,9 @@ def run_problem(gains: np.ndarray, prob: Problem, *, record_trail: bool = False)
     p = prob.packed_plant[0]
 
     def call(abort: np.ndarray) -> None:
-        K.run_episode(gains, p, prob.packed_task, prob.waypoints, out[0], switch[0], rec_t, rec_ref, rec_meas, rec_thr, abort)
+        K.run_episode(
+            gains, p, prob.packed_task, prob.waypoints, out[0], switch[0], rec_t, rec_ref, rec_meas, rec_thr, abort, noise_seed
+        )
 
     t0 = time.perf_counter()
     _interruptible(call, prob.n_steps)
@@ -248,6 +257,7 @@ def simulate(
     *,
     dt: float = DEFAULT_DT,
     record_trail: bool = False,
+    noise_seed: int = 0,
 ) -> Episode:
     """Simulate one episode of ``task`` under the 18 PID ``gains``.
 
@@ -263,6 +273,9 @@ def simulate(
         RK4 step, s; must divide the 2.5 ms control period (default: one step per period).
     record_trail : bool
         Also return the time series (:class:`Trail`), sampled at 400 Hz.
+    noise_seed : int
+        Seed of the measurement noise, in [0, 2^32) (only used if ``plant`` has
+        ``measurement_noise_std``); the same seed gives the same episode.
 
     Returns
     -------
@@ -279,22 +292,27 @@ def simulate(
     """
     prob = problem(task, plant, dt=dt, owner="simulate")
     g = as_gain_array(gains, GAIN_LABELS, "simulate", name="gains")
-    return run_problem(g, prob, record_trail=bool(record_trail))
+    return run_problem(g, prob, record_trail=bool(record_trail), noise_seed=_check_seed(noise_seed, "simulate"))
 
 
-def run_problem_batch(gains: np.ndarray, prob: Problem, plants: np.ndarray | None = None) -> EpisodeBatch:
+def run_problem_batch(
+    gains: np.ndarray, prob: Problem, plants: np.ndarray | None = None, seeds: np.ndarray | None = None
+) -> EpisodeBatch:
     """A batch of episodes of a packed problem with validated gains (shape (m, 18), float64, C order).
 
-    ``plants`` (shape (m, P) or (1, P)) overrides the problem's plant per row: the batch axis
-    can run one gain set over many plants.
+    ``plants`` (shape (m, P) or (1, P), from :func:`uuv_envs.kernel.pack_plant`) overrides the
+    problem's plant per row, and ``seeds`` (shape (m,) or (1,), int64 in [0, 2^32)) gives each row
+    its measurement-noise seed: the batch axis can run one gain set over many plants and noise
+    realisations.
     """
     m = gains.shape[0]
     plants = prob.packed_plant if plants is None else plants
+    seeds = np.zeros(1, dtype=np.int64) if seeds is None else seeds
     out = np.zeros((m, L.O_SIZE))
     switch = np.zeros((m, prob.waypoints.shape[0]))
 
     def call(abort: np.ndarray) -> None:
-        K.run_batch(gains, plants, prob.packed_task, prob.waypoints, out, switch, abort)
+        K.run_batch(gains, plants, prob.packed_task, prob.waypoints, out, switch, abort, seeds)
 
     t0 = time.perf_counter()
     if m:
@@ -309,14 +327,23 @@ def simulate_batch(
     plant: PlantConfig | None = None,
     *,
     dt: float = DEFAULT_DT,
+    noise_seed: object = 0,
 ) -> EpisodeBatch:
     """Simulate one episode per row of ``gains`` (shape (m, 18)) in parallel across cores.
 
-    The episodes are identical, bit for bit, to :func:`simulate` on each row. The number of
-    threads is numba's (``NUMBA_NUM_THREADS`` or :func:`numba.set_num_threads`).
+    The episodes are identical, bit for bit, to :func:`simulate` on each row (with the row's
+    ``noise_seed``: one int for all rows or a sequence of m ints). The number of threads is
+    numba's (``NUMBA_NUM_THREADS`` or :func:`numba.set_num_threads`).
     """
     prob = problem(task, plant, dt=dt, owner="simulate_batch")
     g = as_gain_matrix(gains, GAIN_LABELS, "simulate_batch", name="gains")
-    if g.shape[1] != N_GAINS:  # pragma: no cover - as_gain_matrix checks the width
-        raise ValueError("gains must have 18 columns")
-    return run_problem_batch(g, prob)
+    if isinstance(noise_seed, (int, np.integer)) and not isinstance(noise_seed, bool):
+        seeds = np.array([_check_seed(noise_seed, "simulate_batch")], dtype=np.int64)
+    else:
+        seeds = np.array([_check_seed(v, "simulate_batch") for v in np.asarray(noise_seed).ravel().tolist()], dtype=np.int64)
+        if seeds.shape != (g.shape[0],):
+            raise ValueError(
+                f"The 'noise_seed' parameter of simulate_batch must be one int or {g.shape[0]} ints (one per row). "
+                f"Got {seeds.shape[0]} instead."
+            )
+    return run_problem_batch(g, prob, seeds=seeds)

@@ -17,7 +17,7 @@ from uuv_envs.envs import UUVSquareEnv, UUVStepEnv, default_base_gains
 pytestmark = pytest.mark.filterwarnings("ignore:.*we recommend using a symmetric and normalized space.*")
 
 STEP_INFO_KEYS = {
-    "cost", "log_cost", "completed", "completion_time", "crashed", "duration", "thrust_effort", "path_iae",
+    "cost", "log_cost", "completed", "completion_time", "crashed", "duration", "thrust_effort", "path_iae", "ise", "itae",
     "waypoints_reached", "switch_times", "gains",
     "overshoot", "rise_time", "settling_time", "steady_state_error", "peak",
 }  # fmt: skip

@@ -446,7 +446,8 @@ def test_the_kernel_polls_its_abort_flag():
     sw = np.zeros((2, 1))
     from uuv_envs import kernel as K
 
-    K.run_batch(g, prob.packed_plant, prob.packed_task, prob.waypoints, out, sw, np.ones(1, dtype=np.int64))
+    abort, seeds = np.ones(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
+    K.run_batch(g, prob.packed_plant, prob.packed_task, prob.waypoints, out, sw, abort, seeds)
     assert np.all(out[:, L.O_ABORTED] == 1.0) and np.all(out[:, L.O_T_END] == 0.0)
     ok = run_problem_batch(g, prob)
     assert np.all(ok.cost > 0) and not ok.crashed.any()

@@ -15,7 +15,7 @@ from uuv_envs import ENV_IDS, MANUAL_GAINS, SEARCH_BOX
 from uuv_envs.envs import GainTuningVectorEnv
 
 STEP_METRICS = ("overshoot", "rise_time", "settling_time", "steady_state_error", "peak")
-COMMON = ("cost", "log_cost", "completed", "completion_time", "crashed", "duration", "thrust_effort", "path_iae",
+COMMON = ("cost", "log_cost", "completed", "completion_time", "crashed", "duration", "thrust_effort", "path_iae", "ise", "itae",
           "waypoints_reached", "gains")  # fmt: skip
 
 

@@ -37,6 +37,8 @@ from uuv_envs.kernel.layout import (
     O_COST,
     O_CRASHED,
     O_EFFORT,
+    O_ISE,
+    O_ITAE,
     O_LOG_COST,
     O_N_REC,
     O_N_WP,
@@ -48,6 +50,8 @@ from uuv_envs.kernel.layout import (
     O_SSE,
     O_T_END,
     P_CUR_SPEED,
+    P_MDELAY,
+    P_NOISE,
     P_NTHR,
     P_RUN_POS,
     P_RUN_SPEED,
@@ -88,7 +92,7 @@ SOURCE_KEY = source_key()
 
 def _make_episode(source_key: int):
     @nb.njit(**JIT)
-    def episode(gains, p, task, waypoints, out, switch_times, rec_t, rec_ref, rec_meas, rec_thrust, abort):
+    def episode(gains, p, task, waypoints, out, switch_times, rec_t, rec_ref, rec_meas, rec_thrust, abort, seed):
         """Simulate one whole episode and write its cost and metrics into ``out``.
 
         Event conventions (SPEC 2.2, 2.5, 9): the controller is sampled every ``T_SUB``
@@ -118,6 +122,14 @@ def _make_episode(source_key: int):
         abort : ndarray, shape (1,), int64
             Polled every ``ABORT_POLL`` steps; a nonzero value stops the episode early with
             ``out[O_ABORTED] = 1`` (how a caller makes a long compiled call interruptible).
+        seed : int
+            Seed of the measurement noise (used only if the plant has noise).
+
+        The controller sees the measured outputs: the true ones ``P_MDELAY`` control periods ago
+        plus white noise of std ``P_NOISE`` drawn at each control instant and held over the
+        period. Costs, metrics and guidance use the true outputs. Without noise or delay the
+        measured outputs are the true ones and the same arrays are used (bit for bit the
+        noiseless episode).
         """
         if source_key < 0:  # never: the key only has to be part of the closure
             return
@@ -145,6 +157,28 @@ def _make_episode(source_key: int):
         e1 = np.zeros(6)
         de1 = np.zeros(6)
         ye = np.zeros(6)
+        # ---- what the controller measures (noise and extra delay)
+        noise = p[P_NOISE : P_NOISE + 6]
+        has_noise = False
+        for i in range(6):
+            if noise[i] > 0.0:
+                has_noise = True
+        lag_steps = int(p[P_MDELAY]) * int(task[T_SUB])
+        meas = has_noise or lag_steps > 0
+        if has_noise:
+            np.random.seed(seed)  # noqa: NPY002 - numba seeds its per-thread generator this way
+        nz = np.zeros(6)  # noise held over the current control period
+        n_buf = lag_steps + 1
+        ybuf = np.zeros((n_buf, 6))  # true outputs and rates of the last lag_steps + 1 instants
+        dybuf = np.zeros((n_buf, 6))
+        ym0 = np.zeros(6)  # measured outputs and rates at the start of the step ...
+        dym0 = np.zeros(6)
+        ym1 = np.zeros(6)  # ... and at its end
+        dym1 = np.zeros(6)
+        ep0 = np.zeros(6)  # measured errors and rates, for the controller
+        dep0 = np.zeros(6)
+        ep1 = np.zeros(6)
+        dep1 = np.zeros(6)
 
         mode = int(task[T_MODE])
         dof = int(task[T_DOF])
@@ -174,6 +208,8 @@ def _make_episode(source_key: int):
                 ref[i] = waypoints[0, i]
 
         iae = 0.0  # integral of sum_i w_i |r_i - y_i|, trapezoid
+        ise = 0.0  # integral of sum_i w_i (r_i - y_i)^2
+        itae = 0.0  # integral of t sum_i w_i |r_i - y_i|
         lse_shift = 0.0  # eTxIAE / dt = exp(lse_shift) * lse_sum, rescaled every 256 s
         lse_sum = 0.0
         effort = 0.0
@@ -190,6 +226,7 @@ def _make_episode(source_key: int):
         t_end = 0.0
         t_ev = 0.0
         s_right = 0.0
+        s2_right = 0.0
         n_rec = 0
 
         for k in range(nsteps + 1):
@@ -199,6 +236,15 @@ def _make_episode(source_key: int):
                 break
             t = k * dt
             outputs(x, p, y1, dy1)
+            if meas:
+                # the delayed true outputs (the initial ones before the delay has elapsed)
+                for i in range(6):
+                    ybuf[k % n_buf, i] = y1[i]
+                    dybuf[k % n_buf, i] = dy1[i]
+                kd_ = k - lag_steps if k >= lag_steps else 0
+                for i in range(6):
+                    ym1[i] = ybuf[kd_ % n_buf, i] + nz[i]
+                    dym1[i] = dybuf[kd_ % n_buf, i]
             if mode == MODE_SQUARE:
                 if t - lse_shift > 256.0:
                     new_shift = math.floor(t / 256.0) * 256.0
@@ -216,7 +262,13 @@ def _make_episode(source_key: int):
                 for i in range(6):
                     e1[i] = ref[i] - y1[i]
                     de1[i] = -dy1[i]
-                pid_step(c, gains, p, fw, dt, e0, de0, e1, de1, y0, dy0, y1, dy1)
+                if meas:
+                    for i in range(6):
+                        ep1[i] = ref[i] - ym1[i]
+                        dep1[i] = -dym1[i]
+                    pid_step(c, gains, p, fw, dt, ep0, dep0, ep1, dep1, ym0, dym0, ym1, dym1)
+                else:
+                    pid_step(c, gains, p, fw, dt, e0, de0, e1, de1, y0, dy0, y1, dy1)
                 if mode == MODE_SQUARE and n_chk > 1:
                     thr = final if idx == n_wp - 1 else radius
                     tau_ev = dense_event(ref, wts, thr, dt, n_chk, y0, dy0, y1, dy1, ye)
@@ -227,11 +279,15 @@ def _make_episode(source_key: int):
                 if event and idx == n_wp - 1:
                     # the episode ends inside the step: trapezoid over [t_k-1, t_ev] only
                     s = 0.0
+                    s2 = 0.0
                     for i in range(6):
                         s += wts[i] * abs(ref[i] - ye[i])
+                        s2 += wts[i] * (ref[i] - ye[i]) ** 2
                     h = tau_ev * dt
                     e_prev = math.exp(t - dt - lse_shift)
                     iae += -0.5 * (dt - h) * s_right + 0.5 * h * s
+                    ise += -0.5 * (dt - h) * s2_right + 0.5 * h * s2
+                    itae += -0.5 * (dt - h) * (t - dt) * s_right + 0.5 * h * t_ev * s
                     lse_sum += -0.5 * (1.0 - tau_ev) * s_right * e_prev + 0.5 * tau_ev * s * math.exp(t_ev - lse_shift)
                     effort += 0.5 * h * (prev_effort + eff)
                     completed = True
@@ -239,9 +295,13 @@ def _make_episode(source_key: int):
                     t_end = t_ev
                     break
                 s = 0.0
+                s2 = 0.0
                 for i in range(6):
                     s += wts[i] * abs(e1[i])
+                    s2 += wts[i] * e1[i] * e1[i]
                 iae += 0.5 * dt * s
+                ise += 0.5 * dt * s2
+                itae += 0.5 * dt * t * s
                 lse_sum += 0.5 * s * ewt
                 effort += 0.5 * dt * (prev_effort + eff)
             prev_effort = eff
@@ -306,22 +366,39 @@ def _make_episode(source_key: int):
                 break
             # ---- open the step [t_k, t_k+1]: right half of the costs
             s_right = 0.0
+            s2_right = 0.0
             for i in range(6):
                 y0[i] = y1[i]
                 dy0[i] = dy1[i]
                 e0[i] = ref[i] - y1[i]
                 de0[i] = -dy1[i]
                 s_right += wts[i] * abs(e0[i])
+                s2_right += wts[i] * e0[i] * e0[i]
             iae += 0.5 * dt * s_right
+            ise += 0.5 * dt * s2_right
+            itae += 0.5 * dt * t * s_right
             lse_sum += 0.5 * s_right * ewt
+            if meas:
+                if has_noise and k % sub == 0:  # a new noise sample, held over the period
+                    for i in range(6):
+                        fresh = np.random.normal() * noise[i]  # noqa: NPY002 - numba's per-thread generator
+                        ym1[i] += fresh - nz[i]
+                        nz[i] = fresh
+                for i in range(6):
+                    ym0[i] = ym1[i]
+                    dym0[i] = dym1[i]
+                    ep0[i] = ref[i] - ym1[i]
+                    dep0[i] = -dym1[i]
             # ---- controller sample (400 Hz) through the one-sample delay
             if k % sub == 0:
+                em = ep0 if meas else e0
+                ymeas = ym0 if meas else y0
                 if delay:
                     for j in range(n):
                         held[j] = stored[j]
-                    ok = control_sample(x, c, gains, p, e0, y0, stored)
+                    ok = control_sample(x, c, gains, p, em, ymeas, stored)
                 else:
-                    ok = control_sample(x, c, gains, p, e0, y0, held)
+                    ok = control_sample(x, c, gains, p, em, ymeas, held)
                 if not ok:
                     crashed = True
                     k_end = k
@@ -337,6 +414,8 @@ def _make_episode(source_key: int):
         out[O_ABORTED] = 1.0 if aborted else 0.0
         out[O_EFFORT] = effort
         out[O_PATH_IAE] = iae
+        out[O_ISE] = ise
+        out[O_ITAE] = itae
         out[O_N_WP] = idx + 1 if completed else idx
         out[O_N_REC] = n_rec
         if crashed:
@@ -367,24 +446,27 @@ def _make_episode(source_key: int):
 
 def _make_batch(source_key: int):
     @nb.njit(parallel=True, **JIT)
-    def batch(gains, plants, task, waypoints, out, switch_times, abort):
+    def batch(gains, plants, task, waypoints, out, switch_times, abort, seeds):
         """Run :func:`run_episode` for every row of ``gains`` (m, 18) across cores.
 
-        ``plants`` holds one packed plant per row (m, P) or one for all rows (1, P): the batch
-        axis can be gain sets, plants (scenarios), or both.
+        ``plants`` holds one packed plant per row (m, P) or one for all rows (1, P), and
+        ``seeds`` one noise seed per row (m,) or one for all (1,): the batch axis can be gain
+        sets, plants (scenarios), noise realisations, or all of them.
         """
         if source_key < 0:  # never: the key only has to be part of the closure
             return
         m = gains.shape[0]
         shared = plants.shape[0] == 1
+        one_seed = seeds.shape[0] == 1
         for b in nb.prange(m):
             p = plants[0] if shared else plants[b]
+            sd = seeds[0] if one_seed else seeds[b]
             n = int(p[P_NTHR])
             rec_t = np.empty(0)
             rec_2 = np.empty((0, 6))
             rec_3 = np.empty((0, 6))
             rec_4 = np.empty((0, n))
-            run_episode(gains[b], p, task, waypoints, out[b], switch_times[b], rec_t, rec_2, rec_3, rec_4, abort)
+            run_episode(gains[b], p, task, waypoints, out[b], switch_times[b], rec_t, rec_2, rec_3, rec_4, abort, sd)
 
     return batch
 

@@ -36,8 +36,12 @@ __all__ = [
 
 JIT = dict(cache=True, nogil=True, error_model="numpy")  # no fastmath: results must not depend on inlining
 # The per-stage functions are inlined into the episode loop at numba-IR level: this removes the
-# array reference counting of each call, which otherwise costs as much as the physics.
-INLINE = dict(JIT, inline="always")
+# array reference counting of each call, which otherwise costs as much as the physics. They are
+# not cached on their own: numba would key such a cache by their own file only and reuse it after
+# an edit of the layout constants they read; inside the entry points they are covered by the
+# entry points' source key (see episode.py). Called from Python (tests, linearisation) they
+# compile once per process.
+INLINE = dict(nogil=True, error_model="numpy", inline="always")
 
 # ---------------------------------------------------------------- state vectors
 N_VEHICLE = 13  # eta (7) and nu (6): the states RK4 integrates
@@ -72,8 +76,10 @@ P_RUN_POS = 43
 P_RUN_SPEED = 44
 P_NTHR = 45
 P_CUR_SPEED = 46  # |current|, m/s: the drift the runaway test allows
-P_MINV = 47  # 36: (M_RB + M_A)^-1, row-major
-P_BMAT = 83  # 6 n: plant effectiveness B, row-major (6, n)
+P_NOISE = 47  # 6: measurement noise std of the outputs, m and deg
+P_MDELAY = 53  # extra measurement delay, control periods
+P_MINV = 54  # 36: (M_RB + M_A)^-1, row-major
+P_BMAT = 90  # 6 n: plant effectiveness B, row-major (6, n)
 # allocation pinv(B), row-major (n, 6), follows at P_BMAT + 6 n
 
 
@@ -120,7 +126,9 @@ O_N_WP = 11
 O_PATH_IAE = 12
 O_N_REC = 13
 O_ABORTED = 14  # 1.0 if the caller's abort flag stopped the episode
-O_SIZE = 15
+O_ISE = 15  # integral of sum_i w_i e_i^2 (m^2 s or deg^2 s)
+O_ITAE = 16  # integral of t sum_i w_i |e_i| (m s^2 or deg s^2)
+O_SIZE = 17
 
 #: The episode polls the caller's abort flag every ``ABORT_POLL`` integration steps (a power of 2).
 ABORT_POLL = 1024

@@ -48,6 +48,8 @@ def pack_plant(cfg: PlantConfig) -> np.ndarray:
     p[L.P_RUN_SPEED] = cfg.runaway_speed
     p[L.P_NTHR] = n
     p[L.P_CUR_SPEED] = float(np.linalg.norm(cfg.current_mps))
+    p[L.P_NOISE : L.P_NOISE + 6] = cfg.measurement_noise_std
+    p[L.P_MDELAY] = cfg.measurement_delay_samples
     p[L.P_MINV : L.P_MINV + 36] = np.linalg.inv(v.mass_matrix).ravel()
     p[L.P_BMAT : L.P_BMAT + 6 * n] = th.plant_matrix.ravel()
     p[L.P_BMAT + 6 * n : L.P_BMAT + 12 * n] = th.allocation_matrix.ravel()
