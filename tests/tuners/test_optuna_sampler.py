@@ -156,3 +156,30 @@ def test_sampler_options_reach_the_sampler():
     assert qmc.study.sampler._qmc_type == "halton" and qmc.study.sampler._scramble  # our default: scrambled
     with pytest.raises(ValueError, match="refused by QMCSampler"):
         check_options("optuna:QMCSampler", {"sampler_options": {"qmc_type": "latin"}})
+
+
+def _other(u):
+    return 1.0 + ((np.atleast_2d(u) - 0.8) ** 2).sum(axis=1)
+
+
+@pytest.mark.parametrize(
+    "member, budget, options, learns",
+    [
+        ("TPESampler", 12, {}, True),  # 10 start-up trials, then the model
+        ("GPSampler", 5, QUICK["GPSampler"], True),  # 4 start-up trials, then one GP proposal
+        ("CmaEsSampler", 12, {}, True),  # 1 start-up trial and a generation of 7
+        ("NSGAIISampler", 10, {"sampler_options": {"population_size": 4}}, True),
+        ("NSGAIIISampler", 10, {"sampler_options": {"population_size": 4}}, True),
+        ("QMCSampler", 10, {}, False),
+        ("RandomSampler", 10, {}, False),
+    ],
+)
+def test_members_learn_from_log_cost_only(member, budget, options, learns):
+    """The asked points depend on ``log_cost`` (made to disagree with ``cost``) and never on ``cost``."""
+    log_sphere = lambda u: np.log(sphere(u))  # noqa: E731
+    name = f"optuna:{member}"
+    base, _ = within(60, drive, name, 0, budget, cost_fn=sphere, log_fn=log_sphere, **options)
+    new_cost, _ = within(60, drive, name, 0, budget, cost_fn=_other, log_fn=log_sphere, **options)
+    new_log, _ = within(60, drive, name, 0, budget, cost_fn=sphere, log_fn=lambda u: np.log(_other(u)), **options)
+    assert np.array_equal(base, new_cost)
+    assert np.array_equal(base, new_log) != learns
