@@ -1,0 +1,309 @@
+"""``bo``: a Bayesian optimiser built for the landscapes of this benchmark.
+
+What the paper's GP-BO (``gp-bo``) lacks on these landscapes, and what this backend does instead
+(issue 7; numerics in :mod:`tuners.gp`):
+
+* **Warped objective.** The GP models a monotone warping of the log cost
+  (:func:`tuners.gp.warping.warp`): normal scores of the ranks (default) or the log itself,
+  winsorised above the ``clip_quantile`` quantile, so divergence spikes (IAE 200-1600 beside the
+  attitude valley) stop setting the trend. Crashed episodes carry the largest costs (a finite
+  penalty), so the winsorising ties them with every other divergent episode at one "bad" level.
+* **Every gain explored.** ARD length scales are bounded at ``length_scale_max`` box widths and
+  carry a log-normal prior (:mod:`tuners.gp.map_hyper`), instead of an upper bound at 1000 that
+  switches a gain off.
+* **An acquisition that does not vanish.** Log expected improvement (Ament et al. 2023,
+  :mod:`tuners.gp.acquisition`), maximised over a vectorised candidate set and polished by
+  L-BFGS-B from the best candidates.
+* **Candidates.** In low dimension: uniform points over the box, plus points in boxes of several
+  half-widths (``local_scales``) around the incumbent, clipped to the cube so that some land on
+  its faces (the position stages' best gains have kp at its upper bound and ki near 0); this is
+  what gives the fine convergence the position thresholds need (they sit within 0.5 % of the best
+  IAE found).
+* **Trust region in high dimension** (TuRBO-1, Eriksson et al. 2019,
+  :mod:`tuners.gp.trust_region`). Rule: used when ``d > trust_region_dim`` (6 by default, so the
+  18-D square and not the 3-D stages) unless ``trust_region`` forces it on or off. The GP then
+  sees a window of the ``window_best`` best and the ``window_recent`` newest points, and the
+  candidates perturb about ``perturb_coords`` coordinates of the incumbent inside the region.
+
+Seeded and reproducible: the same seed and told values give the same points. One point per ask.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+from scipy.stats import qmc
+
+from tuners.gp.acquisition import log_expected_improvement, log_expected_improvement_grad
+from tuners.gp.hyper import Hyper
+from tuners.gp.map_hyper import HyperPrior, fit_map_hyper
+from tuners.gp.posterior import Posterior
+from tuners.gp.trust_region import TrustRegion, box_candidates, perturbation_candidates
+from tuners.gp.warping import WARPINGS, warp
+from uuv_envs.validation import check_bool, check_choice, check_int, check_real
+
+__all__ = ["BO"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Options:
+    """Options of :class:`BO` (all keyword-only; defaults selected on seeds 100-119).
+
+    Attributes
+    ----------
+    n_init : int or None
+        Scrambled-Sobol seed points before the GP is used; None: ``min(max(8, d + 2), 20)``
+        (8 in 3-D, 20 in 18-D).
+    warping : {"rank", "log"}
+        Warping of the log cost (:func:`tuners.gp.warping.warp`).
+    clip_quantile : float in (0, 1]
+        Warped values above this quantile are tied at it (1 keeps all).
+    length_scale_min, length_scale_max : float
+        Bounds of the ARD length scales, unit-cube widths.
+    length_scale_median, length_scale_log_sd : float
+        Log-normal prior on each length scale (log_sd 0 disables it).
+    n_candidates : int
+        Uniform candidates over the box per iteration (low dimension) or in the trust region.
+    n_local : int
+        Candidates in each local box around the incumbent (low dimension).
+    local_scales : tuple of float
+        Half-widths of the local boxes, unit-cube widths.
+    n_polish : int
+        Best candidates polished by L-BFGS-B on log EI (0: none).
+    face_points : bool
+        Local candidates beyond a face of the cube are clipped onto it (True) or reflected back
+        inside (False). Polishing reaches the faces either way when the optimum is there.
+    refit_every : int or None
+        Iterations between hyperparameter refits (warm-started); every iteration while there
+        are fewer than ``2 n_init + 10`` points. None: 4 without and 20 with the trust region.
+    trust_region : {"auto", "on", "off"}
+        "auto" uses it when ``d > trust_region_dim``.
+    trust_region_dim : int
+    tr_length_init, tr_length_min, tr_length_max : float
+        Trust-region side (unit-cube widths, before the length-scale weighting).
+    tr_success_tolerance, tr_failure_tolerance : int
+    perturb_coords : float
+        Expected number of perturbed coordinates per trust-region candidate.
+    window_best, window_recent : int
+        The GP's data in trust-region mode: the best and the newest points (their union).
+    """
+
+    n_init: int | None = None
+    warping: str = "rank"
+    clip_quantile: float = 1.0
+    length_scale_min: float = 0.01
+    length_scale_max: float = 2.0
+    length_scale_median: float = 0.5
+    length_scale_log_sd: float = 0.0
+    n_candidates: int = 3000
+    n_local: int = 2000
+    local_scales: tuple[float, ...] = (0.15,)
+    n_polish: int = 2
+    face_points: bool = False
+    refit_every: int | None = None
+    trust_region: str = "auto"
+    trust_region_dim: int = 6
+    tr_length_init: float = 0.4
+    tr_length_min: float = 0.01
+    tr_length_max: float = 1.6
+    tr_success_tolerance: int = 3
+    tr_failure_tolerance: int = 9
+    perturb_coords: float = 20.0
+    window_best: int = 200
+    window_recent: int = 100
+
+    def __post_init__(self) -> None:
+        o = "BO"
+        if self.n_init is not None:
+            check_int(self.n_init, "n_init", o, low=1)
+        check_choice(self.warping, "warping", o, WARPINGS)
+        check_real(self.clip_quantile, "clip_quantile", o, low=0.0, high=1.0, low_open=True)
+        check_real(self.length_scale_min, "length_scale_min", o, low=0.0, low_open=True)
+        check_real(self.length_scale_max, "length_scale_max", o, low=self.length_scale_min, low_open=True)
+        check_real(self.length_scale_median, "length_scale_median", o, low=0.0, low_open=True)
+        check_real(self.length_scale_log_sd, "length_scale_log_sd", o, low=0.0)
+        check_int(self.n_candidates, "n_candidates", o, low=1)
+        check_int(self.n_local, "n_local", o, low=0)
+        if isinstance(self.local_scales, (str, bytes)) or not hasattr(self.local_scales, "__iter__"):
+            raise TypeError(f"The 'local_scales' parameter of {o} must be a sequence of floats. Got {self.local_scales!r} instead.")
+        for s in self.local_scales:
+            check_real(s, "local_scales", o, low=0.0, high=1.0, low_open=True)
+        object.__setattr__(self, "local_scales", tuple(float(s) for s in self.local_scales))
+        check_int(self.n_polish, "n_polish", o, low=0)
+        check_bool(self.face_points, "face_points", o)
+        if self.refit_every is not None:
+            check_int(self.refit_every, "refit_every", o, low=1)
+        check_choice(self.trust_region, "trust_region", o, ("auto", "on", "off"))
+        check_int(self.trust_region_dim, "trust_region_dim", o, low=0)
+        check_real(self.tr_length_min, "tr_length_min", o, low=0.0, low_open=True)
+        check_real(self.tr_length_init, "tr_length_init", o, low=self.tr_length_min, low_open=True)
+        check_real(self.tr_length_max, "tr_length_max", o, low=self.tr_length_init)
+        check_int(self.tr_success_tolerance, "tr_success_tolerance", o, low=1)
+        check_int(self.tr_failure_tolerance, "tr_failure_tolerance", o, low=1)
+        check_real(self.perturb_coords, "perturb_coords", o, low=0.0, low_open=True)
+        check_int(self.window_best, "window_best", o, low=1)
+        check_int(self.window_recent, "window_recent", o, low=0)
+
+
+_Options.__name__ = "Options"
+_Options.__qualname__ = "BO.Options"
+
+
+class BO:
+    """Warped-GP Bayesian optimisation with log EI and, in high dimension, a trust region.
+
+    Parameters
+    ----------
+    context : OptimizerContext
+        The stage (``dim`` is used).
+    seed : int
+        Seed of every random choice (Sobol scrambling, candidates).
+    **options
+        Fields of :class:`BO.Options`.
+
+    Notes
+    -----
+    The GP is told the log cost (``log_cost``: the ranking of the cost, numerically tame for
+    the square's eTxIAE); ``cost`` is not used.
+    """
+
+    Options = _Options
+
+    def __init__(self, *, context, seed: int, **options) -> None:
+        self.options = self.Options(**options)
+        o = self.options
+        self.dim = d = int(context.dim)
+        self.rng = np.random.default_rng(seed)
+        self.n_init = o.n_init if o.n_init is not None else min(max(8, d + 2), 20)
+        self.use_tr = o.trust_region == "on" or (o.trust_region == "auto" and d > o.trust_region_dim)
+        self.refit_every = o.refit_every if o.refit_every is not None else (20 if self.use_tr else 4)
+        self.prior = HyperPrior(
+            length_scale_bounds=(o.length_scale_min, o.length_scale_max),
+            length_scale_median=o.length_scale_median,
+            length_scale_log_sd=o.length_scale_log_sd,
+        )
+        self.tr = (
+            TrustRegion(
+                length_init=o.tr_length_init,
+                length_min=o.tr_length_min,
+                length_max=o.tr_length_max,
+                success_tolerance=o.tr_success_tolerance,
+                failure_tolerance=o.tr_failure_tolerance,
+            )
+            if self.use_tr
+            else None
+        )
+        sobol = qmc.Sobol(d, scramble=True, seed=self.rng)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # balance properties need powers of 2
+            self._init_points = sobol.random(self.n_init)
+        self._x = np.empty((0, d))
+        self._z = np.empty(0)  # log costs
+        self.hyper: Hyper | None = None
+        self._since_fit = 0
+        self.stats = {"iterations": 0, "refits": 0, "tr_restarts": 0}
+
+    # ------------------------------------------------------------------ contract
+    def ask(self, n: int) -> np.ndarray:
+        k = len(self._z)
+        if k < self.n_init:
+            return self._init_points[k : k + 1].copy()
+        return self.next_point()[None, :]
+
+    def tell(self, x: np.ndarray, cost: np.ndarray, log_cost: np.ndarray) -> None:
+        x = np.atleast_2d(np.asarray(x, dtype=float))
+        z = np.asarray(log_cost, dtype=float).ravel()
+        # log_cost is always finite by contract; guard anyway so the GP is never poisoned
+        z = np.where(np.isfinite(z), z, np.finfo(float).max / 1e6)
+        for row, v in zip(x, z):
+            if self.tr is not None and len(self._z) >= self.n_init:
+                best = float(self._z.min())
+                # TuRBO's success rule, y < best - 1e-3 |best|, on the cost: 1e-3 in log cost
+                self.tr.update(v < best - 1e-3)
+            self._x = np.vstack([self._x, row[None, :]])
+            self._z = np.append(self._z, v)
+
+    observe = tell
+
+    def close(self) -> None:
+        pass
+
+    # ------------------------------------------------------------------ model
+    def _window(self) -> np.ndarray:
+        n = len(self._z)
+        o = self.options
+        if not self.use_tr or n <= o.window_best + o.window_recent:
+            return np.arange(n)
+        best = np.argsort(self._z, kind="stable")[: o.window_best]
+        return np.union1d(best, np.arange(n - o.window_recent, n))
+
+    def _posterior(self) -> Posterior:
+        idx = self._window()
+        x = self._x[idx]
+        y = warp(self._z[idx], method=self.options.warping, clip_quantile=self.options.clip_quantile)
+        n = len(self._z)
+        self._since_fit += 1
+        if self.hyper is None or n < 2 * self.n_init + 10 or self._since_fit >= self.refit_every:
+            fresh = self.hyper is None or self.stats["refits"] % 5 == 0  # a fresh start now and then
+            self.hyper = fit_map_hyper(x, y, prior=self.prior, init=self.hyper, fresh=fresh)
+            self._since_fit = 0
+            self.stats["refits"] += 1
+        h = self.hyper
+        return Posterior(x, y, h.length_scale, h.signal_var, h.noise_var)
+
+    # ------------------------------------------------------------------ acquisition
+    def _candidates(self, post: Posterior, center: np.ndarray) -> np.ndarray:
+        o = self.options
+        if self.tr is not None:
+            lo, hi = self.tr.bounds(center, post.length_scale)
+            return perturbation_candidates(center, lo, hi, o.n_candidates, o.perturb_coords, self.rng)
+        parts = [self.rng.random((o.n_candidates, self.dim))]
+        parts += [box_candidates(center, s, o.n_local, self.rng, faces=o.face_points) for s in o.local_scales]
+        return np.vstack(parts)
+
+    def _polish(self, post: Posterior, starts: np.ndarray, best: float, bounds) -> tuple[np.ndarray, float]:
+        noise = post.noise_var
+
+        def neg_log_ei(u: np.ndarray) -> tuple[float, np.ndarray]:
+            m, v, dm, dv = post.mean_var_grad(u)
+            s = math.sqrt(v + noise)
+            f, g = log_expected_improvement_grad(m, s, dm, dv / (2.0 * s), best)
+            return -f, -g
+
+        xb, fb = starts[0], math.inf
+        for s in starts:
+            r = minimize(neg_log_ei, s, jac=True, method="L-BFGS-B", bounds=bounds, options={"maxiter": 30})
+            if np.isfinite(r.fun) and r.fun < fb:
+                xb, fb = np.clip(r.x, 0.0, 1.0), float(r.fun)
+        return xb, fb
+
+    def next_point(self) -> np.ndarray:
+        """The next point to evaluate (one iteration)."""
+        self.stats["iterations"] += 1
+        post = self._posterior()
+        i_best = int(np.argmin(post.y))
+        center = post.x[i_best]
+        best = float(post.y[i_best])
+        cand = self._candidates(post, center)
+        mu, var = post.predict(cand)
+        # EI of the next observation: latent plus noise variance (the warping ties values, so
+        # the fitted noise is the model's own measure of what it cannot resolve)
+        lei = log_expected_improvement(mu, np.sqrt(var + post.noise_var), best)
+        order = np.argsort(-lei)
+        x_best, f_best = cand[order[0]], float(lei[order[0]])
+        if self.options.n_polish:
+            if self.tr is not None:
+                lo, hi = self.tr.bounds(center, post.length_scale)
+                bounds = list(zip(lo, hi))
+            else:
+                bounds = [(0.0, 1.0)] * self.dim
+            xp, fp = self._polish(post, cand[order[: self.options.n_polish]], best, bounds)
+            if -fp > f_best:
+                x_best = xp
+        if self.tr is not None:
+            self.stats["tr_restarts"] = self.tr.restarts
+        return x_best
