@@ -82,3 +82,15 @@ def test_close_is_safe_before_any_ask_and_twice():
 def test_bad_rl_options_are_refused_by_name(options, pattern):
     with pytest.raises(ValueError, match=pattern):
         tuners.make_optimizer("rl", context=synthetic_context(), seed=0, **options)
+
+
+def test_algorithm_options_reach_the_sb3_constructor():
+    opt = tuners.make_optimizer(
+        "rl", context=synthetic_context(3, 20), seed=0, algorithm="sac", algorithm_options={"learning_rate": 0.01, "tau": 0.5}
+    )
+    try:
+        assert opt.model.learning_rate == 0.01 and opt.model.tau == 0.5 and opt.model.gamma == 0.0
+    finally:
+        opt.close()
+    with pytest.raises(ValueError, match=r"'policy'"):  # set by the backend itself
+        tuners.make_optimizer("rl", context=synthetic_context(), seed=0, algorithm_options={"policy": "CnnPolicy"})
