@@ -201,12 +201,11 @@ def _resume_command(argv: Sequence[str]) -> str:
 
 
 def _run(argv: Sequence[str]) -> int:
+    args, parser = _parse_run(argv)
+    specs, store, client = _check(args, parser)
     from benchmarks.execute import pending, run_grid
     from benchmarks.provenance import is_stale, provenance
     from benchmarks.report import build_report
-
-    args, parser = _parse_run(argv)
-    specs, store, client = _check(args, parser)
     keys = {s.key for s in specs}
     scan = store.scan(quarantine=True)
     for d in scan.damaged:

@@ -47,21 +47,6 @@ def test_grid_command_rebuilds_the_grid_arguments(tmp_path):
                    f"--budget-scale 0.05 --out {tmp_path}")
 
 
-def test_report_lists_damaged_records_and_leaves_them_out(tmp_path):
-    store = RecordStore(tmp_path)
-    for rec in records():
-        store.write(rec)
-    good = store.path(records()[0]["key"])
-    text = good.read_text()
-    good.write_text(text[: len(text) // 2])  # truncated
-    (store.folder / "wrong-shape.json").write_text('{"key": "wrong-shape", "status": "ok", "spec": []}')
-    summary = build_report(tmp_path).read_text()
-    assert f"{len(DATA) - 1} finished runs" in summary
-    assert "**2 damaged record file(s)** were moved into `records/damaged/`" in summary
-    assert f"`{good.name}`" in summary and "`wrong-shape.json`" in summary
-    assert sorted(p.name for p in (store.folder / "damaged").iterdir()) == sorted([good.name, "wrong-shape.json"])
-
-
 def test_report_numbers_on_quick_runs(quick_pool):
     runs = load_runs(quick_pool["records"].values())
     assert len(runs) == 8

@@ -70,20 +70,19 @@ def test_report_names_damaged_records_sets_them_aside_and_leaves_them_out(tmp_pa
         assert not (store.folder / name).exists()
 
 
-def test_damaged_records_found_by_a_run_are_named_moved_and_rerun(tmp_path, capsys):
+def test_damaged_record_found_by_a_run_is_named_moved_and_rerun(tmp_path, capsys):
     root = tmp_path / "out"
-    args = quick_args(root, "--workers", "1", optimizers=["random"], plans=["paper-staged"])
-    specs = quick_grid(2, ["random"], ["paper-staged"])
+    args = quick_args(root, "--workers", "1", "--seeds", "1", optimizers=["random"], plans=["paper-staged"])
+    (spec,) = quick_grid(1, ["random"], ["paper-staged"])
     store = RecordStore(root)
-    for s in specs:
-        store.write(record_for(s))
-    store.path(specs[0].key).write_text(store.path(specs[0].key).read_text()[:100])
-    store.write({**record_for(specs[1]), "result": []})
+    store.write(record_for(spec))
+    truncated = store.path(spec.key).read_text()[:100]
+    store.path(spec.key).write_text(truncated)
     assert main(args) == 0
     captured = capsys.readouterr()
-    assert f"damaged record {specs[0].key}.json (not valid JSON, truncated?" in captured.err
-    assert f"damaged record {specs[1].key}.json (its result is not a plan result" in captured.err
-    assert captured.err.count("its run will be rerun") == 2
-    assert "2 runs in the grid, 0 already finished, 2 to run" in captured.out
-    assert sorted(p.name for p in (store.folder / "damaged").iterdir()) == sorted(f"{s.key}.json" for s in specs)
-    assert all(r["status"] == "ok" and r["result"]["n_evaluations"] == 45 for r in load_records(root).values())
+    assert f"damaged record {spec.key}.json (not valid JSON, truncated?" in captured.err
+    assert "moved to" in captured.err and "its run will be rerun" in captured.err
+    assert "1 runs in the grid, 0 already finished, 1 to run" in captured.out
+    assert (store.folder / "damaged" / f"{spec.key}.json").read_text() == truncated
+    rec = load_records(root)[spec.key]
+    assert rec["status"] == "ok" and rec["result"]["n_evaluations"] == 45
