@@ -10,10 +10,11 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
-from uuv_envs.episode import Episode
+from uuv_envs.envs.robust import RobustCost
+from uuv_envs.episode import Episode, EpisodeBatch
 from uuv_envs.gains import DOFS, MANUAL_GAINS, gain_labels, loop_slice, loop_slots, search_box
 from uuv_envs.params import PlantConfig
-from uuv_envs.simulation import DEFAULT_DT, Problem, problem, run_problem
+from uuv_envs.simulation import DEFAULT_DT, Problem, problem, run_problem, run_problem_batch
 from uuv_envs.tasks import PAPER_WAYPOINTS, SquareTask, StepTask, Task
 from uuv_envs.validation import as_gain_array, check_bool, check_choice, check_vector
 
@@ -57,6 +58,10 @@ class GainTuningEnv(gym.Env):
         render_mode: str | None = None,
         record_timing: bool = False,
         log_reward: bool,
+        scenarios: object = None,
+        aggregate: object = "mean",
+        objective: object = None,
+        noise_seed: int = 0,
     ) -> None:
         owner = type(self).__name__
         loops = tuple(loops)
@@ -90,6 +95,19 @@ class GainTuningEnv(gym.Env):
         self.observation_space = spaces.Box(low=-np.inf, high=np.inf, shape=(18,), dtype=np.float64)
         self.last_episode: Episode | None = None
         self._reset_done = False
+        #: None for the paper's cost on the nominal plant (the fast path), else the robust cost
+        self.robust: RobustCost | None = RobustCost.build(
+            task, self.plant, dt=self.dt, scenarios=scenarios, aggregate=aggregate, objective=objective, owner=owner
+        )
+        if self.robust is not None and self.robust.evaluator is not None:
+            # a tuning run that never calls reset() is reproducible too; reset(seed=) reseeds
+            from gymnasium.utils import seeding
+
+            from uuv_envs.validation import check_int
+
+            self._np_random, self._np_random_seed = seeding.np_random(
+                check_int(noise_seed, "noise_seed", owner, low=0, high=2**32 - 1)
+            )
 
     # ------------------------------------------------------------------ mapping
     def gains(self, action: object) -> np.ndarray:
@@ -134,11 +152,31 @@ class GainTuningEnv(gym.Env):
         if not self._reset_done:
             raise ResetNeeded(f"Cannot call {self._name}.step() before calling reset().")
         g = self.gains(action)
+        if self.robust is not None:
+            ep, info = self.robust.step(g, self.problem, self.np_random, record_trail=self.record_trail,
+                                        timing=self.record_timing)
+            self.last_episode = ep
+            info["gains"] = g
+            return self._observation(), self.reward_of(info["cost"], info["log_cost"]), True, False, info
         ep = run_problem(g, self.problem, record_trail=self.record_trail)
         self.last_episode = ep
         info = ep.info(timing=self.record_timing)
         info["gains"] = g
         return self._observation(), self.reward_of(ep.cost, ep.log_cost), True, False, info
+
+    def evaluate_gains(self, gains: np.ndarray, rng: np.random.Generator | None = None) -> EpisodeBatch:
+        """The env's cost for full gain rows (shape (k, 18), float64, C order) in one batched call.
+
+        Without ``scenarios`` and ``objective`` this is exactly
+        :func:`uuv_envs.simulation.simulate_batch` of the env's task and plant. Otherwise the rows
+        hold the objective aggregated over the scenarios (``cost``, ``log_cost``), ``completed``
+        of every scenario, ``crashed`` of any, the worst ``completion_time_s`` and
+        ``switch_times_s``, the fewest ``waypoints_reached`` and the scenario means of the other
+        figures. The noise seeds come from ``rng`` (default: the env's ``np_random``).
+        """
+        if self.robust is None:
+            return run_problem_batch(np.ascontiguousarray(gains, dtype=np.float64), self.problem)
+        return self.robust.batch(gains, self.problem, self.np_random if rng is None else rng)[0]
 
     def render(self) -> np.ndarray | None:
         """An RGB image (H, W, 3) of the last episode's trail, drawn as in the paper's figures."""
@@ -197,11 +235,27 @@ class UUVStepEnv(GainTuningEnv):
 
     ``gym.make("UUVStep-<dof>", base_gains=None, loops=None, duration_s=20.0, amplitude=None,
     t_step_s=1.0, dt=2.5e-3, plant=None, record_trail=False, record_timing=False,
-    render_mode=None)``. ``duration_s`` must leave at least one control period after the step.
+    render_mode=None, scenarios=None, aggregate="mean", objective=None, noise_seed=0)``.
+    ``duration_s`` must leave at least one control period after the step.
     ``base_gains`` defaults to zeros for the attitude steps and to the manual attitude gains
     (other position loops at zero) for the position steps, as the paper's stages ran.
     ``dt`` must divide the 2.5 ms control period. ``plant`` is a ``PlantConfig``
     (``PlantConfig.sound()`` for the corrected model).
+
+
+    ## Robust costs and objectives
+
+    ``scenarios`` (a ``uuv_envs.scenarios.ScenarioSet``, a set name, a ``.toml`` path or the
+    serialisable ``{"name": "all", "n": 16, "seed": 0}``) flies every action over each scenario
+    of the set in one batched kernel call; the cost is their ``aggregate`` (``"mean"``,
+    ``"worst"`` or ``"cvar:<level>"``, the mean of the worst ``1 - level`` of them). ``info``
+    then holds the aggregate as ``cost`` / ``log_cost``, ``completed`` (every scenario),
+    ``crashed`` (any), ``aggregate``, ``scenario_names``, ``noise_seeds`` and per-scenario arrays
+    ``scenario_<key>`` of every key above (``scenario_cost`` is the objective per scenario). The
+    noise seeds are drawn from ``np_random`` (seeded with ``noise_seed`` at construction,
+    reseeded by ``reset(seed=...)``). ``objective`` picks the cost (``uuv_envs.objectives``:
+    ``"iae"`` (default), ``"ise"``, ``"itae"``, ``"overshoot"``, ``"settling-time"``, ``"effort"``, or a mapping of terms to weights); ``info["task_cost"]`` keeps the paper's.
+    Without ``scenarios`` and ``objective`` the environment is the paper's, bit for bit.
 
     ## Version History
 
@@ -209,6 +263,7 @@ class UUVStepEnv(GainTuningEnv):
       that of the package version).
     * 0.2.0: ``wall_time`` in ``info`` only with ``record_timing=True``; ``step`` before
       ``reset`` raises; a vehicle carried by the current is not a runaway.
+    * 0.3.0: ``scenarios``, ``aggregate``, ``objective`` and ``noise_seed``.
     """
 
     def __init__(
@@ -225,6 +280,10 @@ class UUVStepEnv(GainTuningEnv):
         record_trail: bool = False,
         record_timing: bool = False,
         render_mode: str | None = None,
+        scenarios: object = None,
+        aggregate: str = "mean",
+        objective: object = None,
+        noise_seed: int = 0,
     ) -> None:
         task = StepTask(dof=dof, amplitude=amplitude, t_step_s=t_step_s, duration_s=duration_s)
         self.dof = task.dof
@@ -238,6 +297,10 @@ class UUVStepEnv(GainTuningEnv):
             record_trail=record_trail,
             record_timing=record_timing,
             render_mode=render_mode,
+            scenarios=scenarios,
+            aggregate=aggregate,
+            objective=objective,
+            noise_seed=noise_seed,
             log_reward=False,
         )
 
@@ -285,7 +348,23 @@ class UUVSquareEnv(GainTuningEnv):
 
     ``gym.make("UUVSquare", base_gains=None, loops=None, max_duration_s=100.0,
     waypoints=PAPER_WAYPOINTS, switch_radius=0.2, final_radius=0.1, dt=2.5e-3, plant=None,
-    record_trail=False, record_timing=False, render_mode=None)``.
+    record_trail=False, record_timing=False, render_mode=None, scenarios=None, aggregate="mean",
+    objective=None, noise_seed=0)``.
+
+
+    ## Robust costs and objectives
+
+    ``scenarios`` (a ``uuv_envs.scenarios.ScenarioSet``, a set name, a ``.toml`` path or the
+    serialisable ``{"name": "all", "n": 16, "seed": 0}``) flies every action over each scenario
+    of the set in one batched kernel call; the cost is their ``aggregate`` (``"mean"``,
+    ``"worst"`` or ``"cvar:<level>"``, the mean of the worst ``1 - level`` of them). ``info``
+    then holds the aggregate as ``cost`` / ``log_cost``, ``completed`` (every scenario),
+    ``crashed`` (any), ``aggregate``, ``scenario_names``, ``noise_seeds`` and per-scenario arrays
+    ``scenario_<key>`` of every key above (``scenario_cost`` is the objective per scenario). The
+    noise seeds are drawn from ``np_random`` (seeded with ``noise_seed`` at construction,
+    reseeded by ``reset(seed=...)``). ``objective`` picks the cost (``uuv_envs.objectives``:
+    ``"etxiae"`` (default), ``"path-iae"``, ``"completion-time"``, ``"energy"``, ``"path-iae+time"``; the reward is minus the log of the objective, or a mapping of terms to weights); ``info["task_cost"]`` keeps the paper's.
+    Without ``scenarios`` and ``objective`` the environment is the paper's, bit for bit.
 
     ## Version History
 
@@ -293,6 +372,7 @@ class UUVSquareEnv(GainTuningEnv):
       that of the package version).
     * 0.2.0: ``wall_time`` in ``info`` only with ``record_timing=True``; ``step`` before
       ``reset`` raises; a vehicle carried by the current is not a runaway.
+    * 0.3.0: ``scenarios``, ``aggregate``, ``objective`` and ``noise_seed``.
     """
 
     def __init__(
@@ -309,6 +389,10 @@ class UUVSquareEnv(GainTuningEnv):
         record_trail: bool = False,
         record_timing: bool = False,
         render_mode: str | None = None,
+        scenarios: object = None,
+        aggregate: str = "mean",
+        objective: object = None,
+        noise_seed: int = 0,
     ) -> None:
         task = SquareTask(
             waypoints=tuple(tuple(w) for w in waypoints),
@@ -326,6 +410,10 @@ class UUVSquareEnv(GainTuningEnv):
             record_trail=record_trail,
             record_timing=record_timing,
             render_mode=render_mode,
+            scenarios=scenarios,
+            aggregate=aggregate,
+            objective=objective,
+            noise_seed=noise_seed,
             log_reward=True,
         )
 

@@ -23,7 +23,9 @@ class GainTuningVectorEnv(VectorEnv):
     (:func:`~uuv_envs.simulation.simulate_batch`) and returns the batched observations, rewards
     (``-cost`` or ``-log_cost``), ``terminated`` all True, ``truncated`` all False and an ``info``
     dict of arrays (with the usual ``"_key"`` masks), with the keys of the single environment.
-    Results agree bit for bit with the single environment. Each step is a whole episode, so the
+    Results agree bit for bit with the single environment (with ``scenarios``, row ``i`` of
+    every ``scenario_<key>`` array is the single env's ``info``; the noise seeds come from the
+    vector env's ``np_random``, shared by every row of one step). Each step is a whole episode, so the
     autoreset mode is ``SAME_STEP``. :meth:`reset` must come first.
     """
 
@@ -57,10 +59,20 @@ class GainTuningVectorEnv(VectorEnv):
         a = as_gain_matrix(actions, t.action_labels, f"{type(self).__name__} ({t._name})", name="actions", rows=self.num_envs)
         gains = np.tile(t.base_gains, (self.num_envs, 1))
         gains[:, t.slots] = a
-        b = run_problem_batch(gains, t.problem)
-        rewards = -b.log_cost if t.log_reward else -b.cost
         n = self.num_envs
-        info = b.info(timing=t.record_timing)
+        if t.robust is None:
+            b = run_problem_batch(gains, t.problem)
+            info = b.info(timing=t.record_timing)
+        else:
+            b, res = t.robust.batch(gains, t.problem, self.np_random)
+            info = b.info(timing=t.record_timing)
+            info["objective"] = np.full(n, t.robust.objective.label, dtype=object)
+            if res is not None:  # per-scenario arrays of shape (num_envs, n_scenarios)
+                per = [t.robust.scenario_info(res, i) for i in range(n)]
+                for key in per[0]:
+                    info[key] = np.array([p[key] for p in per], dtype=object if key == "scenario_names" else None)
+                info["aggregate"] = np.full(n, per[0]["aggregate"], dtype=object)
+        rewards = -b.log_cost if t.log_reward else -b.cost
         info["gains"] = gains
         for key in list(info):
             info["_" + key] = np.ones(n, dtype=bool)

@@ -1,0 +1,286 @@
+"""Sets of scenarios: built by name and sampled from a seed, or read from (and written to) TOML.
+
+The named sets (:data:`SET_NAMES`), each drawn with ``numpy.random.default_rng(seed)`` so that
+``ScenarioSet.sample(name, n, seed)`` is reproducible on any machine:
+
+* ``nominal``: ``n`` copies of the unperturbed plant;
+* ``currents``: a current fixed in NED, speed uniform in [0, 1] m/s (the original's hidden
+  current is 0.7 m/s), direction uniform in [0, 360) deg;
+* ``uncertain-10``: +-10 % on the inertial and hydrodynamic parameters: the mass (re-ballasted,
+  so the net buoyancy stays that of the nominal vehicle), the moments of inertia, the added
+  masses and the damping, each scaled by its own factor uniform in [0.9, 1.1]; the original's
+  current;
+* ``thruster-faults``: one thruster chosen uniformly; with probability 1/2 it fails, otherwise
+  its gain is uniform in [0.2, 0.8]; the original's current; the allocation is unchanged;
+* ``all``: everything at once: a NED current as in ``currents``, the factors of
+  ``uncertain-10``, a thruster fault as in ``thruster-faults`` with probability 1/4,
+  measurement noise with probability 1/2 (std uniform in [0, 0.02] m and [0, 0.5] deg) and an
+  extra measurement delay of 1 to 4 control periods (2.5 to 10 ms) with probability 1/4.
+
+The TOML form is ``name = "..."`` and one ``[[scenarios]]`` table per scenario holding the
+fields of :class:`~uuv_envs.scenarios.Scenario` that differ from their defaults.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uuv_envs.params import VehicleParams
+from uuv_envs.scenarios.scenario import Scenario
+from uuv_envs.validation import check_choice, check_int, did_you_mean
+
+__all__ = ["ScenarioSet", "SET_NAMES", "as_scenario_set"]
+
+SET_NAMES: tuple[str, ...] = ("nominal", "currents", "uncertain-10", "thruster-faults", "all")
+
+_N_THRUSTERS = 8
+_G = VehicleParams().gravity_mps2
+_M = VehicleParams().mass_kg
+
+
+def _current(rng: np.random.Generator) -> dict[str, Any]:
+    return {
+        "current_speed_mps": float(rng.uniform(0.0, 1.0)),
+        "current_direction_deg": float(rng.uniform(0.0, 360.0)),
+        "current_frame": "ned",
+    }
+
+
+def _uncertain(rng: np.random.Generator, spread: float = 0.1) -> dict[str, Any]:
+    f = rng.uniform(1.0 - spread, 1.0 + spread, size=4)
+    dm = float(_M * (f[0] - 1.0))
+    return {
+        "mass_offset_kg": dm,
+        "buoyancy_offset_n": dm * _G,  # re-ballasted: the net weight is unchanged
+        "inertia_scale": float(f[1]),
+        "added_mass_scale": float(f[2]),
+        "damping_scale": float(f[3]),
+    }
+
+
+def _fault(rng: np.random.Generator) -> dict[str, Any]:
+    j = int(rng.integers(_N_THRUSTERS))
+    if rng.uniform() < 0.5:
+        return {"failed_thruster": j}
+    eff = [1.0] * _N_THRUSTERS
+    eff[j] = float(rng.uniform(0.2, 0.8))
+    return {"thruster_effectiveness": tuple(eff)}
+
+
+def _noise(rng: np.random.Generator) -> dict[str, Any]:
+    pos = rng.uniform(0.0, 0.02, size=3)
+    ang = rng.uniform(0.0, 0.5, size=3)
+    return {"measurement_noise_std": tuple(float(v) for v in np.concatenate([pos, ang]))}
+
+
+def _draw(name: str, rng: np.random.Generator) -> dict[str, Any]:
+    if name == "nominal":
+        return {}
+    if name == "currents":
+        return _current(rng)
+    if name == "uncertain-10":
+        return _uncertain(rng)
+    if name == "thruster-faults":
+        return _fault(rng)
+    # "all": every draw is made whether it is used or not, so each part has its own stream position
+    kw = _current(rng)
+    kw.update(_uncertain(rng))
+    fault, use_fault = _fault(rng), rng.uniform() < 0.25
+    noise, use_noise = _noise(rng), rng.uniform() < 0.5
+    delay, use_delay = int(rng.integers(1, 5)), rng.uniform() < 0.25
+    if use_fault:
+        kw.update(fault)
+    if use_noise:
+        kw.update(noise)
+    if use_delay:
+        kw["extra_delay_s"] = delay * 0.0025
+    return kw
+
+
+@dataclass(frozen=True)
+class ScenarioSet:
+    """An ordered, named tuple of scenarios (at least one).
+
+    Build one by name with :meth:`sample`, from TOML with :meth:`from_toml`, or directly.
+    """
+
+    name: str
+    scenarios: tuple[Scenario, ...]
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise TypeError(f"The 'name' parameter of ScenarioSet must be a non-empty str. Got {self.name!r} instead.")
+        sc = tuple(self.scenarios)
+        if not sc:
+            raise ValueError(f"The 'scenarios' of ScenarioSet {self.name!r} must hold at least one Scenario. Got () instead.")
+        for s in sc:
+            if not isinstance(s, Scenario):
+                raise TypeError(f"The 'scenarios' of ScenarioSet {self.name!r} must be Scenario objects. Got {s!r} instead.")
+        object.__setattr__(self, "scenarios", sc)
+
+    def __len__(self) -> int:
+        return len(self.scenarios)
+
+    def __iter__(self):
+        return iter(self.scenarios)
+
+    def __getitem__(self, i: int) -> Scenario:
+        return self.scenarios[i]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The scenario names, in order."""
+        return tuple(s.name for s in self.scenarios)
+
+    @property
+    def has_noise(self) -> bool:
+        """True if any scenario adds measurement noise."""
+        return any(s.has_noise for s in self.scenarios)
+
+    @classmethod
+    def sample(cls, name: str, n: int = 1, seed: int = 0) -> ScenarioSet:
+        """``n`` scenarios of the named set, drawn reproducibly from ``seed`` (see the module text).
+
+        Raises
+        ------
+        TypeError
+            If ``n`` or ``seed`` is not an int.
+        ValueError
+            For an unknown set name, ``n < 1`` or a negative seed.
+        """
+        check_choice(name, "name", "ScenarioSet.sample", SET_NAMES)
+        n = check_int(n, "n", "ScenarioSet.sample", low=1)
+        seed = check_int(seed, "seed", "ScenarioSet.sample", low=0)
+        rng = np.random.default_rng(seed)
+        scenarios = tuple(Scenario(name=f"{name}-{i}", **_draw(name, rng)) for i in range(n))
+        return cls(name=f"{name}:n={n}:seed={seed}", scenarios=scenarios)
+
+    # ------------------------------------------------------------------ TOML
+    def to_dict(self) -> dict[str, Any]:
+        """The TOML schema as a dict: ``{"name": ..., "scenarios": [table, ...]}``."""
+        return {"name": self.name, "scenarios": [s.to_dict() for s in self.scenarios]}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], *, source: str = "scenario set") -> ScenarioSet:
+        """A set from :meth:`to_dict` / a parsed TOML file; errors name the bad field."""
+        if not isinstance(data, Mapping):
+            raise ValueError(f"{source}: a scenario set must be a table. Got {type(data).__name__} instead.")
+        for key in data:
+            if key not in ("name", "scenarios"):
+                raise ValueError(f"{source}: unknown top-level field {key!r}." + did_you_mean(str(key), ("name", "scenarios")))
+        raw = data.get("scenarios")
+        if not isinstance(raw, list) or not raw:
+            raise ValueError(f"{source}: field 'scenarios' must be a non-empty array of tables ([[scenarios]]).")
+        scenarios = []
+        for i, table in enumerate(raw):
+            where = f"{source}: scenarios[{i}]"
+            if not isinstance(table, Mapping):
+                raise ValueError(f"{where} must be a table. Got {table!r} instead.")
+            table = dict(table)
+            table.setdefault("name", f"scenario-{i}")
+            try:
+                scenarios.append(Scenario.from_dict(table, source=where))
+            except (TypeError, ValueError) as exc:
+                msg = str(exc)
+                raise type(exc)(msg if msg.startswith(where) else f"{where}: {msg}") from None
+        return cls(name=str(data.get("name", Path(source).stem)), scenarios=tuple(scenarios))
+
+    def to_toml(self) -> str:
+        """The set as TOML text (read back by :meth:`from_toml_text`)."""
+        lines = [f"name = {_toml_value(self.name)}", ""]
+        for s in self.scenarios:
+            lines.append("[[scenarios]]")
+            lines += [f"{k} = {_toml_value(v)}" for k, v in s.to_dict().items()]
+            lines.append("")
+        return "\n".join(lines)
+
+    def save_toml(self, path: str | Path) -> Path:
+        """Write :meth:`to_toml` to ``path``."""
+        path = Path(path)
+        path.write_text(self.to_toml())
+        return path
+
+    @classmethod
+    def from_toml_text(cls, text: str, *, source: str = "scenario set") -> ScenarioSet:
+        """Parse TOML text."""
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise ValueError(f"{source} is not valid TOML: {exc}.") from None
+        return cls.from_dict(data, source=source)
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> ScenarioSet:
+        """Read a set from a TOML file."""
+        path = Path(path)
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise ValueError(f"The scenario file {str(path)!r} cannot be read: {exc.strerror}.") from None
+        return cls.from_toml_text(text, source=str(path))
+
+
+def _toml_value(v: object) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v)  # shortest round-trip form
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"Cannot write {v!r} to TOML.")
+
+
+def as_scenario_set(value: object, owner: str = "scenarios") -> ScenarioSet:
+    """A :class:`ScenarioSet` from a set, a set name (n = 1, seed 0), a ``.toml`` path, or the
+    serialisable mapping ``{"name": <set name>, "n": int, "seed": int}`` / ``{"toml": path}``.
+
+    Raises
+    ------
+    TypeError, ValueError
+        For anything else, an unknown set name (with a "did you mean") or bad ``n`` / ``seed``.
+    """
+    if isinstance(value, ScenarioSet):
+        return value
+    if isinstance(value, str):
+        if value.endswith(".toml"):
+            return ScenarioSet.from_toml(value)
+        if value not in SET_NAMES:
+            raise ValueError(
+                f"The 'scenarios' parameter of {owner} must be one of {', '.join(map(repr, SET_NAMES))}, a .toml path, "
+                f"a ScenarioSet or a mapping {{'name', 'n', 'seed'}}. Got {value!r} instead." + did_you_mean(value, SET_NAMES)
+            )
+        return ScenarioSet.sample(value, 1, 0)
+    if isinstance(value, Mapping):
+        keys = set(value)
+        if keys == {"toml"}:
+            return ScenarioSet.from_toml(value["toml"])
+        allowed = ("name", "n", "seed")
+        for k in keys:
+            if k not in allowed:
+                raise ValueError(
+                    f"The 'scenarios' mapping of {owner} may hold 'name', 'n' and 'seed' (or only 'toml'). Got {k!r}."
+                    + did_you_mean(str(k), allowed)
+                )
+        if "name" not in value:
+            raise ValueError(f"The 'scenarios' mapping of {owner} must hold a 'name' (one of {', '.join(SET_NAMES)}).")
+        name = value["name"]
+        if name not in SET_NAMES:
+            raise ValueError(
+                f"The 'scenarios' parameter of {owner} names an unknown set {name!r}; the sets are "
+                f"{', '.join(map(repr, SET_NAMES))}." + did_you_mean(str(name), SET_NAMES)
+            )
+        return ScenarioSet.sample(name, value.get("n", 1), value.get("seed", 0))
+    raise TypeError(
+        f"The 'scenarios' parameter of {owner} must be a ScenarioSet, a set name, a .toml path or a mapping "
+        f"{{'name', 'n', 'seed'}}. Got {value!r} instead."
+    )
