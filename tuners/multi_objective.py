@@ -1,0 +1,317 @@
+"""Multi-objective stages: a cost VECTOR per evaluation, Optuna's multi-objective samplers, a Pareto front.
+
+:func:`run_multi_objective_stage` tunes one :class:`~tuners.plans.Stage` whose objective is a
+vector of terms of :mod:`uuv_envs.objectives` (default: the tracking cost and the thrust
+effort) with ``optuna.samplers.NSGAIISampler`` (``"nsga2"``) or ``TPESampler`` in its
+multi-objective mode (``"tpe"``), by ask/tell. It keeps the conventions of
+:func:`tuners.loop.run_stage`: the stage's environment, search space and inherited gains
+(:class:`tuners.loop.StageContext`), the stage seed :func:`tuners.loop.stage_seed`, a budget met
+exactly, the stage's ``initial_points`` first, proposals in the unit cube, each batch simulated in
+one kernel call, and every evaluation recorded with its simulation and optimiser times. A
+multi-objective stage has no threshold stop (``cost_threshold`` is ignored).
+
+Pareto front and knee: the front is the set of evaluations no other evaluation dominates (at
+least as good in every objective and better in one; duplicates keep the first). The knee is the
+front point nearest (Euclidean) to the ideal point after each objective is scaled to [0, 1] over
+the front (min -> 0, max -> 1; an objective constant on the front is left out): the most
+balanced trade-off, independent of the objectives' units. Ties go to the earliest evaluation.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tuners.loop import StageContext, stage_seed
+from tuners.plans import Stage
+from uuv_envs.objectives import as_objective
+from uuv_envs.simulation import run_problem_batch
+from uuv_envs.validation import check_choice, check_int
+
+__all__ = [
+    "MultiObjectiveEvaluation",
+    "MultiObjectiveResult",
+    "run_multi_objective_stage",
+    "pareto_front",
+    "knee_point",
+    "save_front_figure",
+    "SAMPLERS",
+]
+
+SAMPLERS: tuple[str, ...] = ("nsga2", "tpe")
+
+
+@dataclass(frozen=True)
+class MultiObjectiveEvaluation:
+    """One evaluation: tuned gains (physical units), its cost vector and flags, its times (s)."""
+
+    index: int
+    gains: tuple[float, ...]
+    costs: tuple[float, ...]
+    crashed: bool
+    completed: bool
+    sim_time_s: float
+    opt_time_s: float
+
+
+@dataclass(frozen=True)
+class MultiObjectiveResult:
+    """A multi-objective stage: every evaluation, the Pareto front and the knee point.
+
+    Attributes
+    ----------
+    stage, env_id, sampler : str
+    seed : int
+    objectives : tuple of str
+        Labels of the objectives (the cost vector's components, in order).
+    loops : tuple of str
+    evaluations : tuple of MultiObjectiveEvaluation
+    front : tuple of int
+        Indices of the non-dominated evaluations, sorted by the first objective.
+    knee_index : int
+        Index of the knee point (see the module text).
+    knee_gains : tuple of 18 floats
+        The full gain vector of the knee point.
+    max_evaluations : int
+    sim_time_s, opt_time_s, wall_time_s : float
+    """
+
+    stage: str
+    env_id: str
+    sampler: str
+    seed: int
+    objectives: tuple[str, ...]
+    loops: tuple[str, ...]
+    evaluations: tuple[MultiObjectiveEvaluation, ...]
+    front: tuple[int, ...]
+    knee_index: int
+    knee_gains: tuple[float, ...]
+    max_evaluations: int
+    sim_time_s: float
+    opt_time_s: float
+    wall_time_s: float
+
+    @property
+    def costs(self) -> np.ndarray:
+        """All cost vectors, shape (n, m)."""
+        return np.array([e.costs for e in self.evaluations])
+
+    @property
+    def front_costs(self) -> np.ndarray:
+        """Cost vectors of the front, shape (f, m)."""
+        return self.costs[list(self.front)]
+
+    @property
+    def knee(self) -> MultiObjectiveEvaluation:
+        """The knee evaluation."""
+        return self.evaluations[self.knee_index]
+
+
+def pareto_front(costs: object) -> np.ndarray:
+    """Indices of the non-dominated rows of ``costs`` (n, m), minimising, sorted by the first column.
+
+    Of several identical rows only the first is kept.
+    """
+    c = np.asarray(costs, dtype=float)
+    n = c.shape[0]
+    keep = []
+    for i in range(n):
+        le = np.all(c <= c[i], axis=1)
+        lt = np.any(c < c[i], axis=1)
+        dominated = np.any(le & lt)
+        duplicate = np.any(np.all(c[:i] == c[i], axis=1))
+        if not dominated and not duplicate:
+            keep.append(i)
+    idx = np.array(keep, dtype=int)
+    return idx[np.lexsort(c[idx].T[::-1])] if len(idx) else idx
+
+
+def knee_point(costs: object, front: object | None = None) -> int:
+    """Index (into ``costs``) of the knee of the front: nearest the ideal point after scaling (module text)."""
+    c = np.asarray(costs, dtype=float)
+    f = pareto_front(c) if front is None else np.asarray(front, dtype=int)
+    fc = c[f]
+    lo, hi = fc.min(axis=0), fc.max(axis=0)
+    span = hi - lo
+    use = span > 0
+    if not use.any():
+        return int(f.min())
+    z = (fc[:, use] - lo[use]) / span[use]
+    d = np.sqrt(np.sum(z**2, axis=1))
+    best = np.flatnonzero(d == d.min())
+    return int(f[best].min())
+
+
+def _make_sampler(sampler: str, seed: int, population_size: int):
+    import optuna
+
+    if sampler == "nsga2":
+        return optuna.samplers.NSGAIISampler(population_size=population_size, seed=seed)
+    return optuna.samplers.TPESampler(seed=seed, multivariate=True, constant_liar=True)
+
+
+def run_multi_objective_stage(
+    stage: Stage,
+    objectives: Sequence[object] = (None, "effort"),
+    sampler: str = "nsga2",
+    *,
+    seed: int = 0,
+    inherited: Mapping[str, np.ndarray] | None = None,
+    population_size: int = 20,
+    batch_size: int | None = None,
+) -> MultiObjectiveResult:
+    """Tune ``stage`` against a vector of objectives and return its Pareto front and knee.
+
+    Parameters
+    ----------
+    stage : Stage
+        Its environment, loops, box, base gains, inheritance, budget and initial points are
+        used; ``env_kwargs`` may carry ``scenarios`` / ``aggregate`` (each objective is then
+        aggregated over the scenarios) but not ``objective``.
+    objectives : sequence
+        Two or more objectives of :func:`uuv_envs.objectives.as_objective` (None: the paper's
+        cost; e.g. ``(None, "effort")``: tracking IAE against thrust effort). The square's
+        ``"etxiae"`` is handed to the sampler as its log (the same dominance).
+    sampler : {"nsga2", "tpe"}
+    seed : int
+        Run seed; the sampler gets :func:`tuners.loop.stage_seed` of it.
+    inherited : mapping, optional
+        Loop name -> ``[kp, ki, kd]`` of the loops the stage inherits.
+    population_size : int
+        NSGA-II's population (>= 2).
+    batch_size : int, optional
+        Points asked and simulated per kernel call (default: the population for NSGA-II, 8 for
+        TPE, which then uses a constant liar for the pending points).
+    """
+    import optuna
+
+    owner = "run_multi_objective_stage"
+    t_start = time.perf_counter()
+    if not isinstance(stage, Stage):
+        raise TypeError(f"The 'stage' parameter of {owner} must be a Stage. Got {stage!r} instead.")
+    sampler = check_choice(sampler, "sampler", owner, SAMPLERS)
+    seed = check_int(seed, "seed", owner, low=0)
+    population_size = check_int(population_size, "population_size", owner, low=2)
+    batch = check_int(batch_size if batch_size is not None else (population_size if sampler == "nsga2" else 8),
+                      "batch_size", owner, low=1)
+    if "objective" in stage.env_kwargs:
+        raise ValueError(f"The 'env_kwargs' of the stage given to {owner} cannot set 'objective': pass 'objectives'.")
+    if isinstance(objectives, (str, Mapping)) or len(objectives) < 2:
+        raise ValueError(f"The 'objectives' parameter of {owner} must be a sequence of at least 2 objectives. "
+                         f"Got {objectives!r} instead.")
+    ctx = StageContext.build(stage, inherited)
+    env = ctx.env
+    objs = [as_objective(o, env.task, owner) for o in objectives]
+    use_log = [o.weights == (("etxiae", 1.0),) for o in objs]
+    ev = env.robust.evaluator if env.robust is not None else None
+    rng = env.np_random
+
+    def simulate(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        full = np.tile(ctx.base_gains, (x.shape[0], 1))
+        full[:, stage.slots] = x
+        full = np.ascontiguousarray(full)
+        if ev is None:
+            b = run_problem_batch(full, env.problem)
+            vals = [o.evaluate(b, env.task, env.problem.plant) for o in objs]
+            cols = [lc if lg else c for (c, lc), lg in zip(vals, use_log)]
+            return np.column_stack(cols), b.crashed, b.completed, b.wall_time_s
+        res = ev.run(full, ev.draw_seeds(rng))
+        k, n = res.cost.shape
+        cols = []
+        for o, lg in zip(objs, use_log):
+            c, lc = o.evaluate(res.batch, env.task, ev.problem.plant)
+            cols.append(ev.aggregate.of_logs(lc.reshape(k, n)) if lg else ev.aggregate(c.reshape(k, n)))
+        return np.column_stack([np.atleast_1d(v) for v in cols]), res.crashed.any(axis=1), res.completed.all(axis=1), res.batch.wall_time_s
+
+    budget = stage.max_evaluations
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    t0 = time.perf_counter()
+    study = optuna.create_study(directions=["minimize"] * len(objs), sampler=_make_sampler(sampler, stage_seed(seed, stage.name), population_size))
+    names = [f"u{i}" for i in range(ctx.dim)]
+    dist = optuna.distributions.FloatDistribution(0.0, 1.0)
+    opt_time = time.perf_counter() - t0
+    sim_time = 0.0
+    evals: list[MultiObjectiveEvaluation] = []
+
+    def record(u: np.ndarray, trials: list | None, t_opt: float) -> None:
+        nonlocal sim_time, opt_time
+        x = ctx.space.to_physical(u)
+        values, crashed, completed, wall = simulate(x)
+        sim_time += wall
+        t1 = time.perf_counter()
+        for i in range(len(u)):
+            v = [float(a) if math.isfinite(a) else 1e308 for a in values[i]]
+            if trials is None:
+                study.add_trial(optuna.trial.create_trial(
+                    params={nm: float(u[i, j]) for j, nm in enumerate(names)},
+                    distributions={nm: dist for nm in names}, values=v))
+            else:
+                study.tell(trials[i], v)
+        t_tell = time.perf_counter() - t1
+        opt_time += t_tell
+        for i in range(len(u)):
+            evals.append(MultiObjectiveEvaluation(
+                index=len(evals), gains=tuple(float(g) for g in x[i]), costs=tuple(float(a) for a in values[i]),
+                crashed=bool(crashed[i]), completed=bool(completed[i]),
+                sim_time_s=wall / len(u), opt_time_s=(t_opt + t_tell) / len(u)))
+
+    if stage.initial_points:
+        record(ctx.space.to_unit(np.asarray(stage.initial_points)[:budget]), None, 0.0)
+    while len(evals) < budget:
+        t1 = time.perf_counter()
+        k = min(batch, budget - len(evals))
+        trials = [study.ask({nm: dist for nm in names}) for _ in range(k)]
+        u = np.array([[t.params[nm] for nm in names] for t in trials])
+        t_ask = time.perf_counter() - t1
+        opt_time += t_ask
+        record(np.clip(u, 0.0, 1.0), trials, t_ask)
+
+    costs = np.array([e.costs for e in evals])
+    front = pareto_front(costs)
+    knee = knee_point(costs, front)
+    full = ctx.base_gains.copy()
+    full[stage.slots] = evals[knee].gains
+    return MultiObjectiveResult(
+        stage=stage.name, env_id=stage.env_id, sampler=sampler, seed=seed,
+        objectives=tuple(("ln " if lg else "") + o.label for o, lg in zip(objs, use_log)),
+        loops=stage.loops, evaluations=tuple(evals), front=tuple(int(i) for i in front), knee_index=knee,
+        knee_gains=tuple(float(v) for v in full), max_evaluations=budget,
+        sim_time_s=sim_time, opt_time_s=opt_time, wall_time_s=time.perf_counter() - t_start,
+    )
+
+
+def save_front_figure(result: MultiObjectiveResult, path: str | Path) -> Path:
+    """Draw every evaluation, the Pareto front and the knee (first two objectives) to ``path`` (PNG)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    c = result.costs
+    f = result.front_costs
+    fig = Figure(figsize=(5.5, 4.2), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    ok = ~np.array([e.crashed for e in result.evaluations], dtype=bool)
+    ax.plot(c[ok, 0], c[ok, 1], ".", color="0.65", ms=4, label="evaluation")
+    ax.step(f[:, 0], f[:, 1], where="post", color="tab:blue", lw=1.0)
+    ax.plot(f[:, 0], f[:, 1], "o", color="tab:blue", ms=4, label=f"Pareto front ({len(f)})")
+    k = result.knee.costs
+    ax.plot([k[0]], [k[1]], "*", color="tab:red", ms=14, label="knee")
+    ax.set_xlabel(result.objectives[0])
+    ax.set_ylabel(result.objectives[1])
+    lo0, hi0 = np.percentile(c[ok, 0], [0, 90]) if ok.any() else (0, 1)
+    lo1, hi1 = np.percentile(c[ok, 1], [0, 90]) if ok.any() else (0, 1)
+    ax.set_xlim(lo0 - 0.05 * (hi0 - lo0), max(hi0, f[:, 0].max()) + 0.05 * (hi0 - lo0))
+    ax.set_ylim(lo1 - 0.05 * (hi1 - lo1), max(hi1, f[:, 1].max()) + 0.05 * (hi1 - lo1))
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(f"{result.stage} [{result.sampler}, seed {result.seed}]: {len(result.evaluations)} evaluations")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    return path

@@ -1,0 +1,241 @@
+"""Robust tuning: the paper's plans on training scenario sets, and the closing flight over a held-out set.
+
+* :func:`paper_staged_robust` - the six stages of ``paper-staged``, each on a training scenario
+  set with a CVaR cost (``env_kwargs`` carry the serialisable ``{"name", "n", "seed"}`` form,
+  so a plan, its TOML and its checkpoint fingerprint hold the whole definition);
+* :func:`square_robust` - the square stage of ``paper-simultaneous`` the same way;
+* :func:`closing_over_scenarios` - final gains flown on the square over a held-out set:
+  the completion rate, the distribution of completion times and the worst case;
+* :func:`env_evaluation` / :func:`run_robust_plan` - a bridge until :class:`tuners.loop.StageContext`
+  evaluates through its environment (see the function).
+
+The training sets are sampled with ``seed`` 0 and the held-out ones with another seed (the
+benchmark uses 1000), so that the held-out scenarios are not the ones tuned on.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from collections.abc import Iterator, Mapping
+from dataclasses import asdict, dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from tuners.plans import PLANS, Plan, Stage
+from tuners.paper import SIMULTANEOUS, STAGED
+from uuv_envs.gains import GAIN_LABELS
+from uuv_envs.scenarios import SET_NAMES, ScenarioEvaluator, as_scenario_set, parse_aggregate
+from uuv_envs.tasks import SquareTask
+from uuv_envs.validation import as_gain_array, check_choice, check_int, check_real
+
+__all__ = [
+    "ROBUST_STAGED",
+    "ROBUST_SQUARE",
+    "paper_staged_robust",
+    "square_robust",
+    "ScenarioClosing",
+    "closing_over_scenarios",
+    "env_evaluation",
+    "run_robust_plan",
+]
+
+ROBUST_STAGED = "paper-staged-robust"
+ROBUST_SQUARE = "paper-simultaneous-robust"
+
+
+def _scenario_kwargs(scenarios: str, n: int, seed: int, aggregate: str, owner: str) -> dict[str, Any]:
+    check_choice(scenarios, "scenarios", owner, SET_NAMES)
+    n = check_int(n, "n", owner, low=1)
+    seed = check_int(seed, "seed", owner, low=0)
+    agg = parse_aggregate(aggregate, owner).label
+    return {"scenarios": {"name": scenarios, "n": n, "seed": seed}, "aggregate": agg}
+
+
+def _robust(plan: Plan, name: str, kwargs: dict[str, Any], thresholds: bool) -> Plan:
+    stages = tuple(
+        replace(
+            st,
+            env_kwargs={**dict(st.env_kwargs), **kwargs},
+            cost_threshold=st.cost_threshold if thresholds else None,
+        )
+        for st in plan.stages
+    )
+    return Plan(name=name, stages=stages)
+
+
+def paper_staged_robust(
+    scenarios: str = "all", n: int = 16, seed: int = 0, aggregate: str = "cvar:0.9", *, thresholds: bool = True
+) -> Plan:
+    """``paper-staged`` with every stage on ``n`` training scenarios of the named set, costed by ``aggregate``.
+
+    Parameters
+    ----------
+    scenarios : str
+        A set name (:data:`uuv_envs.scenarios.SET_NAMES`).
+    n : int
+        Training scenarios per stage (every evaluation flies all of them in one batched call).
+    seed : int
+        Sampling seed of the training set.
+    aggregate : str
+        ``"mean"``, ``"worst"`` or ``"cvar:<level>"`` (default the mean of the worst 10 %).
+    thresholds : bool
+        Keep the paper's stop thresholds (SPEC 4.4), now on the aggregate cost (harder to reach
+        than the nominal cost); False runs every stage to its budget.
+    """
+    kw = _scenario_kwargs(scenarios, n, seed, aggregate, "paper_staged_robust")
+    return _robust(PLANS[STAGED], ROBUST_STAGED, kw, thresholds)
+
+
+def square_robust(
+    scenarios: str = "all", n: int = 16, seed: int = 0, aggregate: str = "cvar:0.9", *, thresholds: bool = True
+) -> Plan:
+    """``paper-simultaneous`` (all 18 gains on the square) on a training scenario set (see :func:`paper_staged_robust`)."""
+    kw = _scenario_kwargs(scenarios, n, seed, aggregate, "square_robust")
+    return _robust(PLANS[SIMULTANEOUS], ROBUST_SQUARE, kw, thresholds)
+
+
+@dataclass(frozen=True)
+class ScenarioClosing:
+    """Final gains flown on the square over a held-out scenario set.
+
+    Attributes
+    ----------
+    label : str
+    gains : tuple of 18 floats
+    scenarios : str
+        The held-out set (``"<name>:n=<n>:seed=<seed>"``).
+    cap_s : float
+        Episode cap, s.
+    completion_rate : float
+        Fraction of scenarios whose square was completed.
+    completion_times_s : tuple of float
+        Per scenario, s (inf where not completed).
+    median_completion_s, worst_completion_s : float
+        Median and largest completion time over all scenarios, s (a scenario not completed counts
+        as inf: the median is inf when half or more failed, the worst when any failed).
+    quantiles_s : dict
+        ``q10``, ``q25``, ``q50``, ``q75``, ``q90``: sample quantiles (inverted empirical CDF) of
+        the completion times, s.
+    n_crashed : int
+    worst_scenario : str
+        The scenario of the largest log cost (eTxIAE).
+    worst_log_cost : float
+    """
+
+    label: str
+    gains: tuple[float, ...]
+    scenarios: str
+    cap_s: float
+    completion_rate: float
+    completion_times_s: tuple[float, ...]
+    median_completion_s: float
+    worst_completion_s: float
+    quantiles_s: Mapping[str, float]
+    n_crashed: int
+    worst_scenario: str
+    worst_log_cost: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able (inf as the string "inf")."""
+        d = asdict(self)
+        num = lambda v: float(v) if math.isfinite(v) else ("inf" if v > 0 else "-inf")  # noqa: E731
+        d["completion_times_s"] = [num(v) for v in self.completion_times_s]
+        for k in ("median_completion_s", "worst_completion_s", "worst_log_cost"):
+            d[k] = num(d[k])
+        d["quantiles_s"] = {k: num(v) for k, v in self.quantiles_s.items()}
+        return d
+
+
+def closing_over_scenarios(
+    gains: object,
+    scenarios: object = "all",
+    n: int = 200,
+    seed: int = 1000,
+    *,
+    cap_s: float = 300.0,
+    label: str = "tuned",
+    noise_seed: int = 0,
+) -> ScenarioClosing:
+    """Fly ``gains`` (18) on the square (cap ``cap_s``) over ``n`` held-out scenarios in one batched call.
+
+    ``scenarios`` is a set name (sampled with ``n`` and ``seed``) or anything
+    :func:`uuv_envs.scenarios.as_scenario_set` takes (then ``n`` and ``seed`` are unused).
+    """
+    owner = "closing_over_scenarios"
+    g = as_gain_array(gains, GAIN_LABELS, owner, name="gains")
+    cap_s = check_real(cap_s, "cap_s", owner, low=0.0, low_open=True)
+    if isinstance(scenarios, str) and scenarios in SET_NAMES:
+        scenarios = {"name": scenarios, "n": n, "seed": seed}
+    sset = as_scenario_set(scenarios, owner)
+    ev = ScenarioEvaluator(SquareTask(max_duration_s=cap_s), sset, owner=owner)
+    res = ev.run(g[None, :], ev.draw_seeds(np.random.default_rng(check_int(noise_seed, "noise_seed", owner, low=0))))
+    t = res.completion_time_s[0]
+    # sample quantiles (the inverted empirical CDF: always one of the times, inf included)
+    qs = {f"q{round(q * 100)}": float(np.quantile(t, q, method="inverted_cdf")) for q in (0.1, 0.25, 0.5, 0.75, 0.9)}
+    worst = int(np.argmax(res.log_cost[0]))
+    return ScenarioClosing(
+        label=label,
+        gains=tuple(float(v) for v in g),
+        scenarios=sset.name,
+        cap_s=cap_s,
+        completion_rate=float(np.mean(res.completed[0])),
+        completion_times_s=tuple(float(v) for v in t),
+        median_completion_s=qs["q50"],
+        worst_completion_s=float(np.max(t)),
+        quantiles_s=qs,
+        n_crashed=int(np.sum(res.crashed[0])),
+        worst_scenario=res.names[worst],
+        worst_log_cost=float(res.log_cost[0, worst]),
+    )
+
+
+@contextlib.contextmanager
+def env_evaluation() -> Iterator[None]:
+    """Make :meth:`tuners.loop.StageContext.evaluate` go through the stage's environment.
+
+    ``StageContext.evaluate`` simulates the env's task on the env's nominal plant, so a stage
+    whose ``env_kwargs`` carry ``scenarios`` / ``objective`` would be tuned on the nominal cost.
+    Inside this context it calls :meth:`uuv_envs.envs.GainTuningEnv.evaluate_gains`, which is
+    bit for bit the same for a nominal env. In-process only (worker processes of
+    ``run_plan(workers > 1)`` do not see it). To be replaced by that one-line change in
+    :mod:`tuners.loop`.
+    """
+    from tuners.loop import StageContext
+
+    original = StageContext.evaluate
+
+    def evaluate(self: StageContext, gains: np.ndarray):
+        full = np.tile(self.base_gains, (gains.shape[0], 1))
+        full[:, self.stage.slots] = gains
+        return self.env.evaluate_gains(full)
+
+    StageContext.evaluate = evaluate
+    try:
+        yield
+    finally:
+        StageContext.evaluate = original
+
+
+def run_robust_plan(plan: Plan | str, optimizer: str = "tpe", **kwargs: Any):
+    """:func:`tuners.runner.run_plan` with the stages evaluated through their environments (one process).
+
+    ``plan`` may be a Plan, a built-in name, ``"paper-staged-robust"`` or
+    ``"paper-simultaneous-robust"`` (with the defaults of :func:`paper_staged_robust`).
+    """
+    from tuners.runner import run_plan
+
+    if plan == ROBUST_STAGED:
+        plan = paper_staged_robust()
+    elif plan == ROBUST_SQUARE:
+        plan = square_robust()
+    if kwargs.get("workers", 1) != 1:
+        raise ValueError("run_robust_plan runs in one process: 'workers' must be 1.")
+    with env_evaluation():
+        return run_plan(plan, optimizer, **kwargs)
+
+
+def stage_with(stage: Stage, **env_kwargs: Any) -> Stage:
+    """A copy of ``stage`` with extra ``env_kwargs`` (e.g. ``objective=``, ``scenarios=``)."""
+    return replace(stage, env_kwargs={**dict(stage.env_kwargs), **env_kwargs})
