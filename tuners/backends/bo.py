@@ -21,9 +21,9 @@ What the paper's GP-BO (``gp-bo``) lacks on these landscapes, and what this back
   IAE found).
 * **Trust region in high dimension** (TuRBO-1, Eriksson et al. 2019,
   :mod:`tuners.gp.trust_region`). Rule: used when ``d > trust_region_dim`` (6 by default, so the
-  18-D square and not the 3-D stages) unless ``trust_region`` forces it on or off. The GP then
-  sees a window of the ``window_best`` best and the ``window_recent`` newest points, and the
+  18-D square and not the 3-D stages) unless ``trust_region`` forces it on or off. The
   candidates perturb about ``perturb_coords`` coordinates of the incumbent inside the region.
+  Beyond ``window_best + window_recent`` points the GP sees only the best and the newest ones.
 
 Seeded and reproducible: the same seed and told values give the same points. One point per ask.
 """
@@ -89,7 +89,8 @@ class _Options:
     perturb_coords : float
         Expected number of perturbed coordinates per trust-region candidate.
     window_best, window_recent : int
-        The GP's data in trust-region mode: the best and the newest points (their union).
+        The GP's data once there are more than their sum: the best and the newest points (their
+        union), which bounds the cost of an iteration.
     """
 
     n_init: int | None = None
@@ -236,7 +237,7 @@ class BO:
     def _window(self) -> np.ndarray:
         n = len(self._z)
         o = self.options
-        if not self.use_tr or n <= o.window_best + o.window_recent:
+        if n <= o.window_best + o.window_recent:
             return np.arange(n)
         best = np.argsort(self._z, kind="stable")[: o.window_best]
         return np.union1d(best, np.arange(n - o.window_recent, n))
