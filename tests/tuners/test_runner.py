@@ -118,12 +118,18 @@ def test_two_workers_give_the_same_gp_bo_result(staged, staged_2_workers):
     _same_runs(staged, staged_2_workers)
 
 
-def test_two_workers_give_the_same_random_search_result():
-    """The process plumbing (seeds, hand-off across waves, order of results) without BLAS."""
+def test_two_workers_give_the_same_random_search_result(tmp_path):
+    """The process plumbing (seeds, hand-off across waves, order of results, stages stored by
+    the parent as the workers finish them) without BLAS."""
     plan = get_plan("paper-staged").with_budget_scale(0.05)
     a = run_plan(plan, "random", seed=4, closing_cap_s=None)
-    b = run_plan(plan, "random", seed=4, workers=2, closing_cap_s=None)
+    b = run_plan(plan, "random", seed=4, workers=2, closing_cap_s=None, checkpoint=tmp_path)
     _same_runs(a, b)
+    assert sorted(p.stem for p in (tmp_path / "stages").iterdir()) == sorted(ATT + POS)
+    seen = []
+    c = run_plan(plan, "random", seed=4, workers=2, closing_cap_s=None, checkpoint=tmp_path,
+                 on_stage=lambda r, resumed: seen.append(resumed))  # fmt: skip
+    assert seen == [True] * 6 and c.stages == b.stages
     for name in POS:  # the hand-off also holds across processes
         full = np.asarray(_stage(b, name).full_gains)
         for att in ATT:
@@ -267,20 +273,6 @@ def test_a_damaged_stage_file_is_rerun_and_the_result_unchanged(tmp_path):
                      on_stage=lambda r, resumed: seen.append(resumed))  # fmt: skip
     assert seen == [True, False]
     assert [e.gains for e in again.stages[1].evaluations] == [e.gains for e in first.stages[1].evaluations]
-
-
-def test_two_workers_store_and_resume_a_wave(tmp_path):
-    """Stages of one wave run in worker processes, are stored as they finish, then are loaded."""
-    plan = Plan(
-        "wave",
-        tuple(Stage(name=d, env_id=f"UUVStep-{d}", env_kwargs=SHORT_STEP, max_evaluations=5) for d in ("roll", "yaw")),
-    )
-    a = run_plan(plan, "random", seed=0, workers=2, closing_cap_s=None, checkpoint=tmp_path)
-    assert sorted(p.name for p in (tmp_path / "stages").iterdir()) == ["roll.json", "yaw.json"]
-    seen = []
-    b = run_plan(plan, "random", seed=0, workers=2, closing_cap_s=None, checkpoint=tmp_path,
-                 on_stage=lambda r, resumed: seen.append(resumed))  # fmt: skip
-    assert seen == [True, True] and a.stages == b.stages
 
 
 def test_run_plan_checks_options_and_environments_before_any_stage(tmp_path):
