@@ -3,7 +3,8 @@
 Terms (all computed by the kernel in the same episode; units in brackets):
 
 * step tasks: ``"iae"`` (the paper's: IAE of the stepped DOF, m s or deg s), ``"ise"`` (m^2 s or
-  deg^2 s), ``"itae"`` (m s^2 or deg s^2), ``"overshoot"`` (%), ``"settling-time"`` (s),
+  deg^2 s), ``"itae"`` (m s^2 or deg s^2), ``"overshoot"`` (%), ``"settling-time"`` (s; the
+  episode length if the response never settles),
   ``"effort"`` (thrust integral, N s);
 * the square: ``"etxiae"`` (the paper's: the integral of e^t times the L1 error), ``"path-iae"``
   (the L1 error without the e^t weight), ``"completion-time"`` (s; the cap if not completed),
@@ -90,8 +91,9 @@ class Objective:
                     v, c = batch.itae, 2.0 * bound * t_end**2
                 elif term == "overshoot":
                     v, c = batch.step_metrics["overshoot"], 200.0 * bound / max(abs(task.step_size), 1e-12)
-                else:  # settling-time
-                    v, c = batch.step_metrics["settling_time"], 2.0 * t_end
+                else:  # settling-time: the episode length if it never settles
+                    st = batch.step_metrics["settling_time"]
+                    v, c = np.where(np.isfinite(st), st, t_end), 2.0 * t_end
             else:
                 _, log_pen = crash_penalty(task, plant)
                 if term == "etxiae":
