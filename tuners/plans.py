@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from tuners.names import check_file_name, safe_file_name
-from tuners.paper import PATH_THRESHOLD, STAGED, SIMULTANEOUS, STEP_THRESHOLDS
+from tuners.paper import PATH_THRESHOLD, SIMULTANEOUS, STAGED, STEP_THRESHOLDS
 from uuv_envs.envs import ENV_IDS, UUVSquareEnv, UUVStepEnv
 from uuv_envs.gains import DOFS, loop_slots, search_box
 from uuv_envs.validation import did_you_mean
@@ -28,7 +28,11 @@ from uuv_envs.validation import did_you_mean
 __all__ = ["Stage", "Plan", "PLANS", "get_plan", "load_plan", "plan_from_dict", "plan_names", "check_plan"]
 
 #: ``env_kwargs`` a stage may not set: the environment id and the stage's own fields set them.
-_SET_BY_STAGE = {"dof": "the environment id", "loops": "the stage's 'loops' field", "base_gains": "the stage's 'base_gains' field"}
+_SET_BY_STAGE = {
+    "dof": "the environment id",
+    "loops": "the stage's 'loops' field",
+    "base_gains": "the stage's 'base_gains' field",
+}
 
 
 def _env_loops(env_id: str) -> tuple[str, ...]:
@@ -46,9 +50,7 @@ def _check_env_kwargs(env_kwargs: dict[str, Any], env_id: str, owner: str) -> No
     valid = [n for n in params if n not in _SET_BY_STAGE]
     for key in env_kwargs:
         if key in _SET_BY_STAGE:
-            raise ValueError(
-                f"The 'env_kwargs' of {owner} cannot set {key!r}: {_SET_BY_STAGE[key]} sets it."
-            )
+            raise ValueError(f"The 'env_kwargs' of {owner} cannot set {key!r}: {_SET_BY_STAGE[key]} sets it.")
         if key not in valid:
             raise ValueError(
                 f"The 'env_kwargs' of {owner} hold {key!r}, which is not an argument of {cls.__name__} ({env_id}); "

@@ -212,11 +212,15 @@ def test_unsafe_names_and_bad_env_kwargs_exit_with_code_2_and_write_nothing(tmp_
 
 
 def test_the_run_folder_depends_on_options_budget_scale_and_cap(tmp_path, no_figures):
-    plan = _plan_file(
-        tmp_path, 'name = "p"\n[[stages]]\nname = "a"\nenv = "UUVStep-roll"\nenv_kwargs = { duration_s = 5.0 }\nmax_evaluations = 4\n'
-    )
+    stage = 'name = "a"\nenv = "UUVStep-roll"\nenv_kwargs = { duration_s = 5.0 }\nmax_evaluations = 4\n'
+    plan = _plan_file(tmp_path, f'name = "p"\n[[stages]]\n{stage}')
     base = ["--plan", str(plan), "--optimizer", "cmaes", "--out", str(tmp_path / "o"), "--no-progress", "--closing-cap", "20"]
-    runs = [["--options", '{"population_size": 4}'], ["--options", '{"population_size": 5}'], ["--closing-cap", "21"]]
+    runs = [
+        ["--options", '{"population_size": 4}'],
+        ["--options", '{"population_size": 5}'],
+        ["--budget-scale", "2"],
+        ["--closing-cap", "21"],
+    ]
     for extra in runs:
         assert main([*base, *extra]) == 0
     folders = sorted((tmp_path / "o").iterdir())
