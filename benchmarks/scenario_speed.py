@@ -114,7 +114,8 @@ def main(argv: list[str] | None = None) -> int:
     r = run(n=args.n, repeats=args.repeats, scenarios=args.scenarios)
     m = r["machine"]
     print(f"machine: {m['cpus']} CPUs, {m['numba_threads']} numba threads, load average {m['load_avg'][0]:.1f}")
-    print(f"one step episode (nominal, 1 thread): median {r['single_episode_ms']:.2f} ms wall, {r['single_episode_cpu_ms']:.2f} ms CPU")
+    print(f"one step episode (nominal, 1 thread): median {r['single_episode_ms']:.2f} ms wall, "
+          f"{r['single_episode_cpu_ms']:.2f} ms CPU")
     print(f"{r['n']} scenarios ({r['scenarios']}) in one batched call: median {r['set_batch_ms']:.1f} ms wall, "
           f"{r['set_batch_cpu_ms']:.1f} ms CPU")
     print(f"{r['n']} nominal episodes in one batched call: median {r['plain_batch_ms']:.1f} ms wall, "

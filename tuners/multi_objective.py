@@ -24,7 +24,6 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -227,12 +226,15 @@ def run_multi_objective_stage(
         for o, lg in zip(objs, use_log):
             c, lc = o.evaluate(res.batch, env.task, ev.problem.plant)
             cols.append(ev.aggregate.of_logs(lc.reshape(k, n)) if lg else ev.aggregate(c.reshape(k, n)))
-        return np.column_stack([np.atleast_1d(v) for v in cols]), res.crashed.any(axis=1), res.completed.all(axis=1), res.batch.wall_time_s
+        values = np.column_stack([np.atleast_1d(v) for v in cols])
+        return values, res.crashed.any(axis=1), res.completed.all(axis=1), res.batch.wall_time_s
 
     budget = stage.max_evaluations
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     t0 = time.perf_counter()
-    study = optuna.create_study(directions=["minimize"] * len(objs), sampler=_make_sampler(sampler, stage_seed(seed, stage.name), population_size))
+    study = optuna.create_study(
+        directions=["minimize"] * len(objs), sampler=_make_sampler(sampler, stage_seed(seed, stage.name), population_size)
+    )
     names = [f"u{i}" for i in range(ctx.dim)]
     dist = optuna.distributions.FloatDistribution(0.0, 1.0)
     opt_time = time.perf_counter() - t0

@@ -23,8 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from tuners.plans import PLANS, Plan, Stage
 from tuners.paper import SIMULTANEOUS, STAGED
+from tuners.plans import PLANS, Plan, Stage
 from uuv_envs.gains import GAIN_LABELS
 from uuv_envs.scenarios import SET_NAMES, ScenarioEvaluator, as_scenario_set, parse_aggregate
 from uuv_envs.tasks import SquareTask

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uuv_envs.episode import EpisodeBatch
-from uuv_envs.kernel import crash_penalty, runaway_bound_m
+from uuv_envs.kernel import crash_penalty
 from uuv_envs.params import PlantConfig
 from uuv_envs.tasks import StepTask, Task
 from uuv_envs.validation import check_real, did_you_mean
@@ -185,7 +185,3 @@ def as_objective(value: object, task: Task, owner: str = "objective") -> Objecti
         f"The 'objective' parameter of {owner} must be None, a str or a mapping of terms to weights. Got {value!r} instead."
     )
 
-
-def _largest_bound(plants: list[PlantConfig], duration_s: float) -> PlantConfig:
-    """The plant whose runaway bound (and so crash penalty) is largest."""
-    return max(plants, key=lambda p: runaway_bound_m(p, duration_s))

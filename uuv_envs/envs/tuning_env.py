@@ -254,7 +254,9 @@ class UUVStepEnv(GainTuningEnv):
     ``scenario_<key>`` of every key above (``scenario_cost`` is the objective per scenario). The
     noise seeds are drawn from ``np_random`` (seeded with ``noise_seed`` at construction,
     reseeded by ``reset(seed=...)``). ``objective`` picks the cost (``uuv_envs.objectives``:
-    ``"iae"`` (default), ``"ise"``, ``"itae"``, ``"overshoot"``, ``"settling-time"``, ``"effort"``, or a mapping of terms to weights); ``info["task_cost"]`` keeps the paper's.
+    ``"iae"`` (default), ``"ise"``, ``"itae"``, ``"overshoot"``, ``"settling-time"``,
+    ``"effort"``, or a mapping of terms to weights); ``info["task_cost"]`` keeps the
+    paper's.
     Without ``scenarios`` and ``objective`` the environment is the paper's, bit for bit.
 
     ## Version History
@@ -363,7 +365,9 @@ class UUVSquareEnv(GainTuningEnv):
     ``scenario_<key>`` of every key above (``scenario_cost`` is the objective per scenario). The
     noise seeds are drawn from ``np_random`` (seeded with ``noise_seed`` at construction,
     reseeded by ``reset(seed=...)``). ``objective`` picks the cost (``uuv_envs.objectives``:
-    ``"etxiae"`` (default), ``"path-iae"``, ``"completion-time"``, ``"energy"``, ``"path-iae+time"``; the reward is minus the log of the objective, or a mapping of terms to weights); ``info["task_cost"]`` keeps the paper's.
+    ``"etxiae"`` (default), ``"path-iae"``, ``"completion-time"``, ``"energy"``,
+    ``"path-iae+time"``; the reward is minus the log of the objective, or a mapping of terms
+    to weights); ``info["task_cost"]`` keeps the paper's.
     Without ``scenarios`` and ``objective`` the environment is the paper's, bit for bit.
 
     ## Version History
