@@ -26,6 +26,21 @@ What the paper's GP-BO (``gp-bo``) lacks on these landscapes, and what this back
   Beyond ``window_best + window_recent`` points the GP sees only the best and the newest ones.
 
 Seeded and reproducible: the same seed and told values give the same points. One point per ask.
+
+Defaults were chosen on run seeds 100-111 (not on the seeds 0-9 of the reported figures):
+rank warping without winsorising, length scales in [0.01, 2] without a prior, 3,000 uniform plus
+2,000 local candidates of half-width 0.15 reflected at the faces. Measured there: the finer
+local boxes (half-widths 0.04 and 0.01) made roll settle on the plateau's lowest edge in 2 of
+5 seeds; log warping winsorised at the median reached roll in 8 of 10 seeds against 10 of 10
+for ranks; local candidates clipped onto the faces gave attitude gains with ki exactly 0 or at
+its bound, after which fewer position thresholds were reachable (22 against 26 of 36 stage
+thresholds over six paper-staged runs).
+
+Known limit: on the 18-D square (paper-simultaneous) no setting tried reached 6e21 in the
+development runs (trust region with the defaults, TuRBO's own sizes, perturbing one coordinate,
+no trust region, a length-scale prior): the best stayed at ln eTxIAE ~ 100 (episodes that do not
+complete), and the fitted length scales collapsed to their lower bound with the noise at ~0.3,
+a white-noise model of the unfinished plateau.
 """
 
 from __future__ import annotations
@@ -51,7 +66,7 @@ __all__ = ["BO"]
 
 @dataclass(frozen=True, kw_only=True)
 class _Options:
-    """Options of :class:`BO` (all keyword-only; defaults selected on seeds 100-119).
+    """Options of :class:`BO` (all keyword-only; defaults selected on seeds 100-111).
 
     Attributes
     ----------
