@@ -1,0 +1,82 @@
+"""tuners.backends.model_based: the design meets its phase margin on the linear channel (python-control's
+own margin), respects the proportional-kick limit, and runs as a one-point optimiser."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+control = pytest.importorskip("control")
+
+import tuners  # noqa: E402
+from tuners.backends.model_based import ModelBased, design_gains  # noqa: E402
+from tuners.plans import Stage  # noqa: E402
+from uuv_envs import PlantConfig  # noqa: E402
+from uuv_envs.analysis import linearization  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def z_design():
+    return design_gains(loops=("z",))
+
+
+def test_design_meets_the_phase_margin(z_design):
+    gains, designs = z_design
+    kp, ki, kd = gains
+    assert min(kp, ki, kd) >= 0.0
+    nf = PlantConfig().derivative_filter_rate
+    pid = control.tf([kd * nf + kp, kp * nf + ki, ki * nf], [1.0, nf, 0.0])
+    loop = linearization().channel("z") * control.ss(pid)
+    gm, pm, wg, wc = control.margin(loop)
+    assert pm == pytest.approx(60.0, abs=1.0)
+    assert wc == pytest.approx(designs["z"].crossover, rel=0.02)
+    cl = control.feedback(loop, 1)
+    assert np.max(np.linalg.eigvals(np.asarray(cl.A)).real) < 0.0
+
+
+def test_proportional_kick_fits_the_thrusters(z_design):
+    _, designs = z_design
+    assert 0.0 < designs["z"].kick <= 1.0
+
+
+def test_one_point_then_stop(z_design):
+    tuners.register_optimizer("model-based", "tuners.backends.model_based:ModelBased", overwrite=True)
+    stage = Stage(name="z", env_id="UUVStep-z", max_evaluations=5, env_kwargs={"duration_s": 5.0})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the design may lie outside the paper's narrow z box
+        res = tuners.run_stage(stage, "model-based", seed=0)
+    assert res.n_evaluations == 1
+    assert res.stop_reason == "optimizer"
+
+
+def test_outside_box_is_reported(z_design):
+    from types import SimpleNamespace
+
+    from tuners.space import SearchSpace
+    from uuv_envs.gains import gain_labels, search_box
+
+    space = SearchSpace.from_box(gain_labels(("z",)), search_box(("z",)))
+    ctx = SimpleNamespace(space=space, stage=SimpleNamespace(loops=("z",)), env=SimpleNamespace(plant=PlantConfig()))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        opt = ModelBased(context=ctx, seed=0)
+    x = opt.ask(4)
+    assert x.shape == (1, 3) and np.all((x >= 0) & (x <= 1))
+    assert opt.ask(1).shape == (0, 3)
+    g = z_design[0]
+    lo, hi = search_box(("z",)).T
+    outside = [n for n, v, a, b in zip(space.names, g, lo, hi) if not a <= v <= b]
+    assert opt.outside_box == tuple(outside)
+    assert bool(caught) == bool(outside)
+
+
+def test_options_are_validated():
+    tuners.register_optimizer("model-based", "tuners.backends.model_based:ModelBased", overwrite=True)
+    with pytest.raises(ValueError, match="phase_margin_deg"):
+        tuners.check_options("model-based", {"phase_margin_deg": 95.0})
+    with pytest.raises(TypeError):
+        tuners.check_options("model-based", {"phase_margin_deg": "60"})
+    with pytest.raises((TypeError, ValueError)):
+        tuners.check_options("model-based", {"phase_margn_deg": 60.0})

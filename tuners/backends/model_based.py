@@ -1,0 +1,383 @@
+"""Model-based baseline: PID loop shaping on the linearised SISO channels, zero evaluations (issue 8.4).
+
+For each loop the decoupled SISO channel of :func:`uuv_envs.analysis.linearization` (the loop's
+own states of the vehicle Jacobian at hover against the current, the thruster lag and the
+Pade-approximated hold and delay; :meth:`~uuv_envs.analysis.Linearization.channel`) is shaped
+in the manner of MATLAB's ``pidtune``: a parallel PID ``C(s) = kp + ki / s + kd N s / (s + N)``
+with the plant's derivative filter rate ``N`` (100 1/s), solved exactly so that ``L(j w_c) = G C``
+has unit magnitude and a phase of ``-180 + phase_margin_deg``: two real equations in three
+non-negative gains, closed by the classical split ``ki = kp w_c / integral_ratio`` (the integral
+corner a fixed ratio below the crossover) where it is feasible, else the nearest feasible ``kd``
+(an integral-dominant design on the lightly damped attitude channels below their resonance). The crossover is
+the highest on a log grid (up to ``max_crossover``) for which:
+
+* ``kp, ki, kd >= 0``;
+* the loop measured on its frequency response crosses 1 at ``w_c`` with the target phase margin
+  (to 0.5 deg), every other crossing it has keeps at least ``min_margin_deg`` (15 deg), and the
+  SISO closed loop is stable; among the feasible ``kd`` at one ``w_c`` the one with the best
+  worst margin wins unless the classical split is feasible;
+* the proportional kick of the paper's step (3 m / 5 deg), ``kp * step``, fits in the thrusters'
+  headroom at the trim along that loop's allocation column. (The derivative kick ``N kd step`` of
+  the original's derivative on the error saturates the thrusters for a few milliseconds for any
+  ``kd > 0``, as it does for the manual gains; it is not constrained.)
+
+The highest feasible crossover is chosen, with the integral corner ``ki / kp`` at or below it
+(if no design keeps it there, the search is repeated without that limit: integral-dominant).
+
+Finding (VITA-1): the roll and pitch channels are a lightly damped hydrostatic resonance (7.1 and
+7.7 rad/s, damping ratio 0.01) behind the 0.175 s thruster lag. A PID cannot
+put its crossover above the resonance with 60 deg (it would need more than 90 deg of lead), and
+below it the resonance crosses 1 again: 60 deg at the design crossover is reached, but the other
+crossings keep only about 20 deg (the best over kd on the grid), hence the 15 deg floor.
+
+As an :class:`~tuners.optimizer.Optimizer` it asks exactly one point - the design mapped into the
+stage's unit cube, clipped to the box (the gains outside the box are listed in
+:attr:`ModelBased.outside_box` and warned about) - then returns an empty array, which the loop
+records as ``stop_reason = "optimizer"``. It ignores the costs it is told.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from uuv_envs.gains import DOFS
+from uuv_envs.params import PlantConfig
+from uuv_envs.tasks import STEP_AMPLITUDES
+from uuv_envs.validation import check_real
+
+__all__ = ["ModelBased", "LoopDesign", "design_loop", "design_gains"]
+
+
+@dataclass(frozen=True)
+class LoopDesign:
+    """The design of one loop.
+
+    Attributes
+    ----------
+    loop : str
+    gains : ndarray, shape (3,)
+        ``[kp, ki, kd]`` in the loop's units (:mod:`uuv_envs.gains`).
+    crossover : float
+        Gain-crossover frequency, rad/s.
+    phase_margin : float
+        Measured phase margin, deg.
+    kick : float
+        ``kp * step`` relative to the available force or moment along the loop (<= 1).
+    worst_margin : float
+        Smallest phase margin over every gain crossover of the loop, deg (a lightly damped
+        attitude resonance can cross 1 again above the design crossover).
+    n_crossings : int
+        Number of gain crossovers.
+    """
+
+    loop: str
+    gains: np.ndarray
+    crossover: float
+    phase_margin: float
+    kick: float
+    worst_margin: float = math.nan
+    n_crossings: int = 1
+
+
+def _available(plant: PlantConfig, thrust: np.ndarray, i: int) -> float:
+    """Largest |command| along DOF ``i`` that keeps every thruster within its limits (either sign), N or N m."""
+    th = plant.thrusters
+    col = th.allocation_matrix[:, i]
+    out = math.inf
+    for sign in (1.0, -1.0):
+        for f, a in zip(thrust, sign * col):
+            if a > 1e-12:
+                out = min(out, (th.max_thrust_n - f) / a)
+            elif a < -1e-12:
+                out = min(out, (th.min_thrust_n - f) / a)
+    return out
+
+
+def _has_visible_unstable_mode(sys, tol: float = 1e-7) -> bool:
+    """:func:`_has_visible_unstable_mode_abc` of a ``control`` system."""
+    return _has_visible_unstable_mode_abc(np.asarray(sys.A), np.asarray(sys.B), np.asarray(sys.C), tol)
+
+
+def _has_visible_unstable_mode_abc(a: np.ndarray, b: np.ndarray, c: np.ndarray, tol: float = 1e-7) -> bool:
+    """True if ``sys`` has a mode with Re >= 0 that its input reaches and its output sees (PBH test).
+
+    The SISO channel carries the states of the whole vehicle; modes of other channels that this
+    loop neither excites nor observes (the other positions' integrators, for instance) are not
+    its to stabilise.
+    """
+    lam, right = np.linalg.eig(a)
+    left = np.linalg.inv(right)  # rows: left eigenvectors scaled so that left @ right = I
+    for k in np.flatnonzero(lam.real >= -1e-9):
+        v = right[:, k]
+        w = left[k]
+        seen = np.linalg.norm(c @ v) > tol * np.linalg.norm(v) * max(np.linalg.norm(c), 1.0)
+        reached = np.linalg.norm(w @ b) > tol * np.linalg.norm(w) * max(np.linalg.norm(b), 1.0)
+        if seen and reached:
+            return True
+    return False
+
+
+def _freq(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: float, w: np.ndarray) -> np.ndarray:
+    """Frequency response ``C (j w I - A)^-1 B + D`` of a SISO state-space model at ``w``."""
+    n = a.shape[0]
+    eye = np.eye(n)
+    return np.array([(c @ np.linalg.solve(1j * wk * eye - a, b)).item() + d for wk in w])
+
+
+def _pid_ss(kp: float, ki: float, kd: float, nf: float) -> tuple[np.ndarray, ...]:
+    """The kernel's PID (states I, F) as matrices: C(s) = kp + ki / s + kd N s / (s + N)."""
+    return (
+        np.array([[0.0, 0.0], [0.0, -nf]]),
+        np.array([[1.0], [nf * kd]]),
+        np.array([[ki, -nf]]),
+        kp + nf * kd,
+    )
+
+
+def _loop(plant_abcd, pid_abcd):
+    """Series ``L = G C`` and its unity-feedback closed-loop matrix."""
+    ag, bg, cg, dg = plant_abcd
+    ac, bc, cc, dc = pid_abcd
+    ng, nc = ag.shape[0], ac.shape[0]
+    a = np.block([[ag, bg @ cc], [np.zeros((nc, ng)), ac]])
+    b = np.vstack([bg * dc, bc])
+    c = np.hstack([cg, dg * cc])
+    acl = a - b @ c  # dg = 0: the plant is strictly proper
+    return (a, b, c, 0.0), (acl, b, c)
+
+
+def _crossings(abcd, w: np.ndarray) -> list[tuple[float, float]]:
+    """Gain crossovers on the grid ``w`` (log-interpolated) with their margins ``180 - |arg L|``, deg."""
+    resp = _freq(*abcd, w)
+    above = np.abs(resp) >= 1.0
+    out = []
+    for k in np.flatnonzero(above[:-1] != above[1:]):
+        m0, m1 = np.log(np.abs(resp[k])), np.log(np.abs(resp[k + 1]))
+        t = m0 / (m0 - m1)
+        wc = float(np.exp(np.log(w[k]) + t * (np.log(w[k + 1]) - np.log(w[k]))))
+        ph = math.degrees(np.angle(_freq(*abcd, np.array([wc]))[0]))
+        out.append((wc, 180.0 - abs(ph)))
+    return out
+
+
+def design_loop(
+    channel,
+    *,
+    loop: str,
+    filter_rate: float,
+    available: float,
+    step: float,
+    phase_margin_deg: float = 60.0,
+    integral_ratio: float = 5.0,
+    max_crossover: float = 50.0,
+    min_margin_deg: float = 15.0,
+) -> LoopDesign:
+    """Shape one SISO channel (a ``control`` system from the loop's command to its output).
+
+    Raises
+    ------
+    ValueError
+        If no crossover on the grid meets the constraints.
+    """
+    for corner_limit in (True, False):
+        best = _search(
+            channel,
+            loop,
+            float(filter_rate),
+            available,
+            step,
+            phase_margin_deg,
+            integral_ratio,
+            max_crossover,
+            min_margin_deg,
+            corner_limit,
+        )
+        if best is not None:
+            return best
+    raise ValueError(
+        f"No PID for the {loop!r} loop reaches a {phase_margin_deg:g} deg phase margin within the thruster "
+        f"limits at crossovers up to {max_crossover:g} rad/s."
+    )
+
+
+def _search(
+    channel, loop, nf, available, step, phase_margin_deg, integral_ratio, max_crossover, min_margin_deg, corner_limit
+) -> LoopDesign | None:
+    """The highest feasible crossover's design, or None."""
+    g_abcd = (np.asarray(channel.A), np.asarray(channel.B), np.asarray(channel.C), float(np.asarray(channel.D).item()))
+    target = math.radians(-180.0 + phase_margin_deg)
+    grid = np.logspace(-3, 3, 1200)
+    best = None
+    for wc in np.logspace(-2, math.log10(max_crossover), 60):
+        g = _freq(*g_abcd, np.array([wc]))[0]
+        if g == 0 or not np.isfinite(g):
+            continue
+        c_need = np.exp(1j * target) / g
+        # C(j w) = kp - j ki / w + kd D with D = N j w / (j w + N): two real equations in three
+        # gains; kd is the free one: kp = Re(c) - kd Re(D), ki = w (kd Im(D) - Im(c)).
+        dd = nf * 1j * wc / (1j * wc + nf)
+        lo = max(0.0, c_need.imag / dd.imag)
+        hi = c_need.real / dd.real
+        if hi < lo:
+            continue
+        # the classical split ki = kp w_c / ratio if it is feasible, else the feasible kd with the
+        # best worst margin; the integral corner ki / kp stays at or below the crossover
+        kd_star = (c_need.imag + c_need.real / integral_ratio) / (dd.imag + dd.real / integral_ratio)
+        classical = lo <= kd_star <= hi
+        choice = None
+        for n_try, kd in enumerate([min(hi, max(lo, kd_star)), *np.linspace(lo, hi, 13)]):
+            kp = max(0.0, c_need.real - kd * dd.real)
+            ki = max(0.0, wc * (kd * dd.imag - c_need.imag))
+            kick = kp * step / available
+            if kick > 1.0 or (corner_limit and ki > kp * wc * (1.0 + 1e-9)):
+                continue
+            l_abcd, (acl, _, _) = _loop(g_abcd, _pid_ss(kp, ki, kd, nf))
+            crossings = _crossings(l_abcd, grid)
+            worst = min((pm for _, pm in crossings), default=-1.0)
+            if worst < min_margin_deg or not crossings:
+                continue
+            if _has_visible_unstable_mode_abc(acl, l_abcd[1], l_abcd[2]):
+                continue
+            if choice is None or worst > choice.worst_margin + 1e-9:
+                choice = LoopDesign(
+                    loop=loop,
+                    gains=np.array([kp, ki, kd]),
+                    crossover=wc,
+                    phase_margin=phase_margin_deg,
+                    kick=kick,
+                    worst_margin=worst,
+                    n_crossings=len(crossings),
+                )
+            if n_try == 0 and classical:
+                break  # the classical split is feasible: keep it
+        if choice is not None:
+            best = choice  # the grid ascends: the last feasible crossover is the highest
+    return best
+
+
+@functools.lru_cache(maxsize=4)
+def _linearization(plant: PlantConfig):
+    from uuv_envs.analysis.linearize import linearization
+
+    return linearization(plant)
+
+
+@functools.lru_cache(maxsize=64)
+def _design(
+    plant: PlantConfig, loop: str, phase_margin_deg: float, integral_ratio: float, max_crossover: float, min_margin: float
+) -> LoopDesign:
+    from uuv_envs.gains import dof_index
+
+    lin = _linearization(plant)
+    i = dof_index(loop)
+    return design_loop(
+        lin.channel(loop),
+        loop=loop,
+        filter_rate=plant.derivative_filter_rate,
+        available=_available(plant, lin.trim.thrust_n, i),
+        step=STEP_AMPLITUDES[loop],
+        phase_margin_deg=phase_margin_deg,
+        integral_ratio=integral_ratio,
+        max_crossover=max_crossover,
+        min_margin_deg=min_margin,
+    )
+
+
+def design_gains(
+    plant: PlantConfig | None = None,
+    *,
+    loops: tuple[str, ...] = DOFS,
+    phase_margin_deg: float = 60.0,
+    integral_ratio: float = 5.0,
+    max_crossover: float = 50.0,
+    min_margin_deg: float = 15.0,
+) -> tuple[np.ndarray, dict[str, LoopDesign]]:
+    """The model-based gains of ``loops`` (kp, ki, kd each, in the given order) and each loop's design.
+
+    With the default ``loops`` (all six) the array is the 18-gain vector x .. yaw.
+    """
+    plant = PlantConfig() if plant is None else plant
+    args = (float(phase_margin_deg), float(integral_ratio), float(max_crossover), float(min_margin_deg))
+    d = {loop: _design(plant, loop, *args) for loop in loops}
+    return np.concatenate([d[loop].gains for loop in loops]), d
+
+
+class ModelBased:
+    """Loop-shaping PID design on the linear model: one point, no search.
+
+    Parameters
+    ----------
+    context : OptimizerContext
+        The stage: its loops, box and plant are used.
+    seed : int
+        Unused (the design is deterministic).
+    phase_margin_deg : float
+        Target phase margin, deg (default 60, as MATLAB's ``pidtune``).
+    integral_ratio : float
+        ``w_c / (ki / kp)``: how far below the crossover the integral corner lies.
+    max_crossover : float
+        Highest crossover considered, rad/s.
+    min_margin_deg : float
+        Smallest phase margin allowed at any other gain crossover, deg.
+    """
+
+    @dataclass(frozen=True, kw_only=True)
+    class Options:
+        """Options of the model-based design (see the class docstring)."""
+
+        phase_margin_deg: float = 60.0
+        integral_ratio: float = 5.0
+        max_crossover: float = 50.0
+        min_margin_deg: float = 15.0
+
+        def __post_init__(self) -> None:
+            check_real(self.phase_margin_deg, "phase_margin_deg", "ModelBased", low=0.0, low_open=True, high=89.0)
+            check_real(self.integral_ratio, "integral_ratio", "ModelBased", low=0.0, low_open=True)
+            check_real(self.max_crossover, "max_crossover", "ModelBased", low=0.0, low_open=True)
+            check_real(self.min_margin_deg, "min_margin_deg", "ModelBased", low=0.0, high=self.phase_margin_deg)
+
+    def __init__(self, *, context, seed: int, **options: Any) -> None:
+        self.options = self.Options(**options)
+        self._space = context.space
+        loops = tuple(context.stage.loops)
+        env = getattr(context, "env", None)
+        plant = getattr(env, "plant", None) or PlantConfig()
+        self.gains, self.designs = design_gains(
+            plant,
+            loops=loops,
+            phase_margin_deg=self.options.phase_margin_deg,
+            integral_ratio=self.options.integral_ratio,
+            max_crossover=self.options.max_crossover,
+            min_margin_deg=self.options.min_margin_deg,
+        )
+        unit = np.asarray(self._space.to_unit(self.gains), float)
+        outside = (unit < 0.0) | (unit > 1.0)
+        self.outside_box: tuple[str, ...] = tuple(n for n, o in zip(self._space.names, outside) if o)
+        if self.outside_box:
+            warnings.warn(
+                "The model-based design lies outside the stage's box in "
+                + ", ".join(f"{n} = {g:.4g}" for n, g, o in zip(self._space.names, self.gains, outside) if o)
+                + "; it is clipped to the box.",
+                UserWarning,
+                stacklevel=2,
+            )
+        self._point = np.clip(unit, 0.0, 1.0)[None, :]
+        self._asked = False
+
+    def ask(self, n: int) -> np.ndarray:
+        if self._asked:
+            return np.zeros((0, self._space.dim))
+        self._asked = True
+        return self._point.copy()
+
+    def tell(self, x: np.ndarray, cost: np.ndarray, log_cost: np.ndarray) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
