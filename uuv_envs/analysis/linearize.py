@@ -140,7 +140,7 @@ class Linearization:
     include_delay: bool
     vehicle_jacobians: tuple = ()
 
-    def channel(self, loop: str):
+    def channel(self, loop: str, *, extra_states: tuple[str, ...] = ()):
         """The decoupled SISO channel of one loop, from its command to its output.
 
         The vehicle Jacobian restricted to the loop's own pair of states (its position or
@@ -148,7 +148,9 @@ class Linearization:
         with a first-order thruster lag (exact when ``B_plant pinv(B) = I``, the healthy
         thrusters) and the Pade delay if the model has them. This is the per-DOF model a SISO
         design works on; the couplings it drops are what :mod:`uuv_envs.analysis.coupling`
-        measures.
+        measures. ``extra_states`` (names in :data:`VEHICLE_STATES`) keeps more vehicle states
+        in the channel, e.g. ``("v",)`` for yaw keeps the sway-yaw (Munk moment) coupling of the
+        current.
         """
         import control
 
@@ -156,7 +158,7 @@ class Linearization:
 
         i = dof_index(loop)
         a, b, c = self.vehicle_jacobians
-        idx = [i, 6 + i]
+        idx = [i, 6 + i] + [VEHICLE_STATES.index(n) for n in extra_states if VEHICLE_STATES.index(n) not in (i, 6 + i)]
         sys = control.ss(a[np.ix_(idx, idx)], b[idx, i : i + 1], c[i : i + 1, idx], np.zeros((1, 1)))
         if self.include_thrusters:
             tau = self.time_constant_s
