@@ -22,13 +22,32 @@ def z_design():
     return design_gains(loops=("z",))
 
 
-def test_design_meets_the_phase_margin(z_design):
-    gains, designs = z_design
+def _pid(gains):
     kp, ki, kd = gains
-    assert min(kp, ki, kd) >= 0.0
     nf = PlantConfig().derivative_filter_rate
-    pid = control.tf([kd * nf + kp, kp * nf + ki, ki * nf], [1.0, nf, 0.0])
-    loop = linearization().channel("z") * control.ss(pid)
+    return control.ss(control.tf([kd * nf + kp, kp * nf + ki, ki * nf], [1.0, nf, 0.0]))
+
+
+def test_sequential_design_meets_the_phase_margin(z_design):
+    """z is designed with roll, pitch and yaw closed: python-control's margin on that channel's response."""
+    from uuv_envs.analysis import pid_controller
+
+    gains, designs = z_design
+    full, _ = design_gains()
+    before = np.zeros(18)
+    before[9:18] = full[9:18]  # roll, pitch, yaw: closed before z
+    closed = control.feedback(linearization().system, pid_controller(before))
+    loop = closed[2, 2] * _pid(gains)
+    w = np.logspace(-2, 2, 4000)
+    gm, pm, wg, wc = control.margin(control.frd(loop, w))
+    assert pm == pytest.approx(60.0, abs=1.0)
+    assert wc == pytest.approx(designs["z"].crossover, rel=0.02)
+
+
+def test_design_meets_the_phase_margin():
+    gains, designs = design_gains(loops=("z",), sequential=False)
+    assert min(gains) >= 0.0
+    loop = linearization().channel("z") * _pid(gains)
     gm, pm, wg, wc = control.margin(loop)
     assert pm == pytest.approx(60.0, abs=1.0)
     assert wc == pytest.approx(designs["z"].crossover, rel=0.02)
@@ -70,6 +89,15 @@ def test_outside_box_is_reported(z_design):
     outside = [n for n, v, a, b in zip(space.names, g, lo, hi) if not a <= v <= b]
     assert opt.outside_box == tuple(outside)
     assert bool(caught) == bool(outside)
+
+
+def test_full_design_is_stable_on_the_linear_model():
+    """Sequential loop closing keeps the MIMO linear closed loop stable (the current's Munk mode included)."""
+    from uuv_envs.analysis import closed_loop
+
+    full, _ = design_gains()
+    cl = closed_loop(linearization().system, full)
+    assert np.max(np.linalg.eigvals(np.asarray(cl.A)).real) < 0.0
 
 
 def test_options_are_validated():

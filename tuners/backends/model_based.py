@@ -1,8 +1,10 @@
 """Model-based baseline: PID loop shaping on the linearised SISO channels, zero evaluations (issue 8.4).
 
-For each loop the decoupled SISO channel of :func:`uuv_envs.analysis.linearization` (the loop's
-own states of the vehicle Jacobian at hover against the current, the thruster lag and the
-Pade-approximated hold and delay; :meth:`~uuv_envs.analysis.Linearization.channel`) is shaped
+The loops are closed one at a time in the order roll, pitch, yaw, z, x, y; each is designed on
+its SISO channel of the full linear model of :func:`uuv_envs.analysis.linearization` (hover
+against the current, the thruster lag and the Pade-approximated hold and delay) with the loops
+before it closed (``sequential=False``: the decoupled channel of
+:meth:`~uuv_envs.analysis.Linearization.channel` instead). Each channel is shaped
 in the manner of MATLAB's ``pidtune``: a parallel PID ``C(s) = kp + ki / s + kd N s / (s + N)``
 with the plant's derivative filter rate ``N`` (100 1/s), solved exactly so that ``L(j w_c) = G C``
 has unit magnitude and a phase of ``-180 + phase_margin_deg``: two real equations in three
@@ -49,7 +51,7 @@ import numpy as np
 from uuv_envs.gains import DOFS
 from uuv_envs.params import PlantConfig
 from uuv_envs.tasks import STEP_AMPLITUDES
-from uuv_envs.validation import check_real
+from uuv_envs.validation import check_bool, check_real
 
 __all__ = ["ModelBased", "LoopDesign", "design_loop", "design_gains"]
 
@@ -152,16 +154,22 @@ def _loop(plant_abcd, pid_abcd):
     return (a, b, c, 0.0), (acl, b, c)
 
 
-def _crossings(abcd, w: np.ndarray) -> list[tuple[float, float]]:
-    """Gain crossovers on the grid ``w`` (log-interpolated) with their margins ``180 - |arg L|``, deg."""
-    resp = _freq(*abcd, w)
+def _pid_freq(kp: float, ki: float, kd: float, nf: float, w: np.ndarray) -> np.ndarray:
+    s = 1j * np.asarray(w, float)
+    return kp + ki / s + kd * nf * s / (s + nf)
+
+
+def _crossings(g_grid: np.ndarray, g_at, c_of, w: np.ndarray) -> list[tuple[float, float]]:
+    """Gain crossovers of ``L = G C`` on the grid ``w`` (log-interpolated, then evaluated exactly)
+    with their margins ``180 - |arg L|``, deg."""
+    resp = g_grid * c_of(w)
     above = np.abs(resp) >= 1.0
     out = []
     for k in np.flatnonzero(above[:-1] != above[1:]):
         m0, m1 = np.log(np.abs(resp[k])), np.log(np.abs(resp[k + 1]))
         t = m0 / (m0 - m1)
         wc = float(np.exp(np.log(w[k]) + t * (np.log(w[k + 1]) - np.log(w[k]))))
-        ph = math.degrees(np.angle(_freq(*abcd, np.array([wc]))[0]))
+        ph = math.degrees(np.angle(g_at(wc) * c_of(np.array([wc]))[0]))
         out.append((wc, 180.0 - abs(ph)))
     return out
 
@@ -213,9 +221,14 @@ def _search(
     g_abcd = (np.asarray(channel.A), np.asarray(channel.B), np.asarray(channel.C), float(np.asarray(channel.D).item()))
     target = math.radians(-180.0 + phase_margin_deg)
     grid = np.logspace(-3, 3, 1200)
+    g_grid = _freq(*g_abcd, grid)
+
+    def g_at(wk: float) -> complex:
+        return complex(_freq(*g_abcd, np.array([wk]))[0])
+
     best = None
     for wc in np.logspace(-2, math.log10(max_crossover), 60):
-        g = _freq(*g_abcd, np.array([wc]))[0]
+        g = g_at(wc)
         if g == 0 or not np.isfinite(g):
             continue
         c_need = np.exp(1j * target) / g
@@ -237,11 +250,11 @@ def _search(
             kick = kp * step / available
             if kick > 1.0 or (corner_limit and ki > kp * wc * (1.0 + 1e-9)):
                 continue
-            l_abcd, (acl, _, _) = _loop(g_abcd, _pid_ss(kp, ki, kd, nf))
-            crossings = _crossings(l_abcd, grid)
+            crossings = _crossings(g_grid, g_at, lambda w, a=(kp, ki, kd): _pid_freq(*a, nf, w), grid)
             worst = min((pm for _, pm in crossings), default=-1.0)
             if worst < min_margin_deg or not crossings:
                 continue
+            l_abcd, (acl, _, _) = _loop(g_abcd, _pid_ss(kp, ki, kd, nf))
             if _has_visible_unstable_mode_abc(acl, l_abcd[1], l_abcd[2]):
                 continue
             if choice is None or worst > choice.worst_margin + 1e-9:
@@ -268,25 +281,48 @@ def _linearization(plant: PlantConfig):
     return linearization(plant)
 
 
-@functools.lru_cache(maxsize=64)
-def _design(
-    plant: PlantConfig, loop: str, phase_margin_deg: float, integral_ratio: float, max_crossover: float, min_margin: float
-) -> LoopDesign:
+#: Loop-closing order of the sequential design: attitude, then positions (the paper's order, and
+#: the one :func:`tuners.propose_plan` finds for VITA-1 with the manual gains).
+ORDER: tuple[str, ...] = ("roll", "pitch", "yaw", "z", "x", "y")
+
+
+@functools.lru_cache(maxsize=16)
+def _design_all(
+    plant: PlantConfig,
+    phase_margin_deg: float,
+    integral_ratio: float,
+    max_crossover: float,
+    min_margin: float,
+    sequential: bool,
+) -> dict[str, LoopDesign]:
+    import control
+
+    from uuv_envs.analysis.coupling import pid_controller
     from uuv_envs.gains import dof_index
 
     lin = _linearization(plant)
-    i = dof_index(loop)
-    return design_loop(
-        lin.channel(loop),
-        loop=loop,
-        filter_rate=plant.derivative_filter_rate,
-        available=_available(plant, lin.trim.thrust_n, i),
-        step=STEP_AMPLITUDES[loop],
-        phase_margin_deg=phase_margin_deg,
-        integral_ratio=integral_ratio,
-        max_crossover=max_crossover,
-        min_margin_deg=min_margin,
-    )
+    gains = np.zeros(18)
+    out = {}
+    for loop in ORDER:
+        i = dof_index(loop)
+        if sequential:  # the full linear model with the loops designed so far closed
+            closed = control.feedback(lin.system, pid_controller(gains, plant.derivative_filter_rate))
+            channel = closed[i, i]
+        else:
+            channel = lin.channel(loop)
+        out[loop] = design_loop(
+            channel,
+            loop=loop,
+            filter_rate=plant.derivative_filter_rate,
+            available=_available(plant, lin.trim.thrust_n, i),
+            step=STEP_AMPLITUDES[loop],
+            phase_margin_deg=phase_margin_deg,
+            integral_ratio=integral_ratio,
+            max_crossover=max_crossover,
+            min_margin_deg=min_margin,
+        )
+        gains[3 * i : 3 * i + 3] = out[loop].gains
+    return out
 
 
 def design_gains(
@@ -297,15 +333,19 @@ def design_gains(
     integral_ratio: float = 5.0,
     max_crossover: float = 50.0,
     min_margin_deg: float = 15.0,
+    sequential: bool = True,
 ) -> tuple[np.ndarray, dict[str, LoopDesign]]:
     """The model-based gains of ``loops`` (kp, ki, kd each, in the given order) and each loop's design.
 
-    With the default ``loops`` (all six) the array is the 18-gain vector x .. yaw.
+    With the default ``loops`` (all six) the array is the 18-gain vector x .. yaw. ``sequential``
+    designs each loop on the full linear model with the loops before it in :data:`ORDER` closed
+    (sequential loop closing: the sway-yaw Munk instability of the current is then in the yaw
+    channel); otherwise on the decoupled channel (:meth:`~uuv_envs.analysis.Linearization.channel`).
     """
     plant = PlantConfig() if plant is None else plant
-    args = (float(phase_margin_deg), float(integral_ratio), float(max_crossover), float(min_margin_deg))
-    d = {loop: _design(plant, loop, *args) for loop in loops}
-    return np.concatenate([d[loop].gains for loop in loops]), d
+    args = (float(phase_margin_deg), float(integral_ratio), float(max_crossover), float(min_margin_deg), bool(sequential))
+    d = _design_all(plant, *args)
+    return np.concatenate([d[loop].gains for loop in loops]), {loop: d[loop] for loop in loops}
 
 
 class ModelBased:
@@ -325,6 +365,8 @@ class ModelBased:
         Highest crossover considered, rad/s.
     min_margin_deg : float
         Smallest phase margin allowed at any other gain crossover, deg.
+    sequential : bool
+        Sequential loop closing on the full linear model (default) or decoupled channels.
     """
 
     @dataclass(frozen=True, kw_only=True)
@@ -335,12 +377,14 @@ class ModelBased:
         integral_ratio: float = 5.0
         max_crossover: float = 50.0
         min_margin_deg: float = 15.0
+        sequential: bool = True
 
         def __post_init__(self) -> None:
             check_real(self.phase_margin_deg, "phase_margin_deg", "ModelBased", low=0.0, low_open=True, high=89.0)
             check_real(self.integral_ratio, "integral_ratio", "ModelBased", low=0.0, low_open=True)
             check_real(self.max_crossover, "max_crossover", "ModelBased", low=0.0, low_open=True)
             check_real(self.min_margin_deg, "min_margin_deg", "ModelBased", low=0.0, high=self.phase_margin_deg)
+            check_bool(self.sequential, "sequential", "ModelBased")
 
     def __init__(self, *, context, seed: int, **options: Any) -> None:
         self.options = self.Options(**options)
@@ -355,6 +399,7 @@ class ModelBased:
             integral_ratio=self.options.integral_ratio,
             max_crossover=self.options.max_crossover,
             min_margin_deg=self.options.min_margin_deg,
+            sequential=self.options.sequential,
         )
         unit = np.asarray(self._space.to_unit(self.gains), float)
         outside = (unit < 0.0) | (unit > 1.0)
