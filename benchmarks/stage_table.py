@@ -240,6 +240,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     runs_dir.mkdir(parents=True, exist_ok=True)
     current = _provenance()
     records, todo = [], []
+    stale_kept = 0
     for st in stages:
         for opt in optimizers:
             for seed in range(args.first_seed, args.first_seed + args.seeds):
@@ -252,11 +253,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                     if rec is not None:
                         stale = current is not None and (rec.get("provenance") or {}).get("source_hash") != current["source_hash"]
                         if not (stale and args.rerun_stale):
-                            if stale:
-                                print(f"warning: {path.name} was made by other source code (use --rerun-stale)", file=sys.stderr)
+                            stale_kept += stale
                             records.append(rec)
                             continue
                 todo.append((st, opt, seed, str(path)))
+    if stale_kept:
+        print(f"warning: {stale_kept} of the runs on disk were made by other source code (rerun them with --rerun-stale)", file=sys.stderr)
     print(f"{len(records)} runs on disk, {len(todo)} to run on {args.workers} workers", file=sys.stderr)
     t0 = time.perf_counter()
     if todo:
