@@ -45,7 +45,12 @@ def test_sequential_design_meets_the_phase_margin(z_design):
 
 
 def test_design_meets_the_phase_margin():
-    gains, designs = design_gains(loops=("z",), sequential=False)
+    """A decoupled channel: python-control's own margin of the small state-space loop."""
+    from tuners.backends.model_based import design_loop
+
+    lin = linearization()
+    design = design_loop(lin.channel("z"), loop="z", filter_rate=100.0, available=100.0, step=3.0)
+    gains, designs = design.gains, {"z": design}
     assert min(gains) >= 0.0
     loop = linearization().channel("z") * _pid(gains)
     gm, pm, wg, wc = control.margin(loop)

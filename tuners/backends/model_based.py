@@ -23,8 +23,12 @@ the highest on a log grid (up to ``max_crossover``) for which:
   the original's derivative on the error saturates the thrusters for a few milliseconds for any
   ``kd > 0``, as it does for the manual gains; it is not constrained.)
 
-The highest feasible crossover is chosen, with the integral corner ``ki / kp`` at or below it
-(if no design keeps it there, the search is repeated without that limit: integral-dominant).
+Among the feasible designs (one per crossover on the grid, the integral corner ``ki / kp`` at or
+below the crossover; if none keeps it there, the search is repeated without that limit) the one
+with the smallest predicted IAE of the paper's step is chosen - the SISO loop simulated with its
+command saturated at the available force (:func:`_predicted_iae`), which is how the thruster
+limits enter: with the original's derivative on the error, the highest-crossover designs rely on
+the derivative kick (a PID zero cancelling a slow pole) and are slow once it saturates.
 
 Finding (VITA-1): the roll and pitch channels are a lightly damped hydrostatic resonance (7.1 and
 7.7 rad/s, damping ratio 0.01) behind the 0.175 s thruster lag. A PID cannot
@@ -215,9 +219,19 @@ def design_loop(
 
 
 def _search(
-    channel, loop, nf, available, step, phase_margin_deg, integral_ratio, max_crossover, min_margin_deg, corner_limit
+    channel,
+    loop,
+    nf,
+    available,
+    step,
+    phase_margin_deg,
+    integral_ratio,
+    max_crossover,
+    min_margin_deg,
+    corner_limit,
+    select="iae",
 ) -> LoopDesign | None:
-    """The highest feasible crossover's design, or None."""
+    """The feasible design with the smallest predicted step IAE (or the highest crossover), or None."""
     g_abcd = (np.asarray(channel.A), np.asarray(channel.B), np.asarray(channel.C), float(np.asarray(channel.D).item()))
     target = math.radians(-180.0 + phase_margin_deg)
     grid = np.logspace(-3, 3, 1200)
@@ -226,7 +240,7 @@ def _search(
     def g_at(wk: float) -> complex:
         return complex(_freq(*g_abcd, np.array([wk]))[0])
 
-    best = None
+    candidates: list[LoopDesign] = []
     for wc in np.logspace(-2, math.log10(max_crossover), 60):
         g = g_at(wc)
         if g == 0 or not np.isfinite(g):
@@ -270,8 +284,51 @@ def _search(
             if n_try == 0 and classical:
                 break  # the classical split is feasible: keep it
         if choice is not None:
-            best = choice  # the grid ascends: the last feasible crossover is the highest
-    return best
+            candidates.append(choice)
+    if not candidates:
+        return None
+    if select == "crossover":
+        return candidates[-1]  # the grid ascends: the last feasible crossover is the highest
+    return min(candidates, key=lambda c: _predicted_iae(g_abcd, c.gains, nf, step, available))
+
+
+def _predicted_iae(g_abcd, gains, nf: float, step: float, available: float, horizon: float = 19.0, dt: float = 0.01) -> float:
+    """IAE of the SISO loop's step of size ``step`` with the command saturated at ``+-available``.
+
+    The plant is sampled exactly (zero-order hold at ``dt``); the PID is the kernel's, advanced
+    with the error held over the sample (its filter exactly). The saturation is what makes the
+    derivative kick of the original's derivative on the error matter: a design whose fast
+    response relies on the kick (a PID zero cancelling a slow pole) is slow once the kick is cut.
+    """
+    from scipy.linalg import expm
+
+    ag, bg, cg, _ = g_abcd
+    n = ag.shape[0]
+    m = np.zeros((n + 1, n + 1))
+    m[:n, :n] = ag * dt
+    m[:n, n] = bg[:, 0] * dt
+    e = expm(m)
+    phi, gam = e[:n, :n], e[:n, n]
+    cg = cg.reshape(-1)
+    kp, ki, kd = gains
+    decay = math.exp(-nf * dt)
+    x = np.zeros(n)
+    integ = 0.0
+    filt = 0.0
+    iae = 0.0
+    err_prev = step
+    for _ in range(int(horizon / dt)):
+        err = step - float(cg @ x)
+        if not math.isfinite(err) or abs(err) > 1e3 * abs(step):
+            return math.inf
+        u = kp * err + ki * integ + nf * (kd * err - filt)
+        u = min(available, max(-available, u))
+        x = phi @ x + gam * u
+        integ += dt * err
+        filt = decay * filt + (1.0 - decay) * kd * err
+        iae += 0.5 * dt * (abs(err_prev) + abs(err))
+        err_prev = err
+    return iae
 
 
 @functools.lru_cache(maxsize=4)
