@@ -80,3 +80,14 @@ def test_propose_main_from_an_analysis_file(tmp_path):
     assert propose_main(["--analysis", str(analysis), "--out", str(out)]) == 0
     assert [s.name for s in load_plan(out).stages][0] == "roll-pitch"
     assert propose_main(["--gains", "nonsense", "--out", str(out)]) == 2
+
+
+def test_a_proposed_plan_runs_unchanged(tmp_path):
+    """The written plan, read back, runs through tuners.run_plan (tiny budget, random search)."""
+    import tuners
+
+    plan = propose_plan(_paper_like(), budget_per_gain=1)
+    back = load_plan(write_plan(plan, tmp_path / "plan.toml"))
+    res = tuners.run_plan(back, "random", seed=0, closing_cap_s=None)
+    assert [s.stage for s in res.stages] == [s.name for s in back.stages]
+    assert len(res.final_gains) == 18
