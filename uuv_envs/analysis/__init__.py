@@ -15,6 +15,7 @@ from uuv_envs.analysis.coupling import (
     siso_margins,
 )
 from uuv_envs.analysis.linearize import INPUTS, OUTPUTS, Linearization, OperatingPoint, Trim, linearization, linearize
+from uuv_envs.analysis.sampled import sampled_step_response
 
 __all__ = [
     "INPUTS",
@@ -33,4 +34,5 @@ __all__ = [
     "interaction_matrix",
     "Analysis",
     "analyze",
+    "sampled_step_response",
 ]

@@ -130,6 +130,9 @@ class Linearization:
     vehicle_jacobians : tuple of ndarray
         ``(A, B, C)`` of the vehicle alone: ``x_v' = A x_v + B tau`` (12 states of
         :data:`VEHICLE_STATES`, body force in), ``y = C x_v``.
+    command_jacobians : tuple of ndarray
+        ``(G_u, G_x)``: the body command ``v = G_u u + G_x x_v`` the controller forms from its
+        outputs ``u`` (the rotation of the NED force by the attitude, trim force included).
     """
 
     system: object
@@ -139,6 +142,7 @@ class Linearization:
     include_thrusters: bool
     include_delay: bool
     vehicle_jacobians: tuple = ()
+    command_jacobians: tuple = ()
 
     def channel(self, loop: str, *, extra_states: tuple[str, ...] = ()):
         """The decoupled SISO channel of one loop, from its command to its output.
@@ -378,6 +382,7 @@ def linearization(
         include_thrusters=include_thrusters,
         include_delay=include_delay,
         vehicle_jacobians=(a_v, b_v, c_v),
+        command_jacobians=(g_u, g_x),
         time_constant_s=plant.thrusters.time_constant_s,
         delay_s=1.5 * plant.control_period_s,
         pade_order=pade_order,
