@@ -242,7 +242,6 @@ class UUVStepEnv(GainTuningEnv):
     ``dt`` must divide the 2.5 ms control period. ``plant`` is a ``PlantConfig``
     (``PlantConfig.sound()`` for the corrected model).
 
-
     ## Robust costs and objectives
 
     ``scenarios`` (a ``uuv_envs.scenarios.ScenarioSet``, a set name, a ``.toml`` path or the
@@ -257,7 +256,8 @@ class UUVStepEnv(GainTuningEnv):
     ``"iae"`` (default), ``"ise"``, ``"itae"``, ``"overshoot"``, ``"settling-time"``,
     ``"effort"``, or a mapping of terms to weights); ``info["task_cost"]`` keeps the
     paper's.
-    Without ``scenarios`` and ``objective`` the environment is the paper's, bit for bit.
+    With ``scenarios`` no trail is recorded (``record_trail`` and rendering apply to the nominal
+    env). Without ``scenarios`` and ``objective`` the environment is the paper's, bit for bit.
 
     ## Version History
 
@@ -353,7 +353,6 @@ class UUVSquareEnv(GainTuningEnv):
     record_trail=False, record_timing=False, render_mode=None, scenarios=None, aggregate="mean",
     objective=None, noise_seed=0)``.
 
-
     ## Robust costs and objectives
 
     ``scenarios`` (a ``uuv_envs.scenarios.ScenarioSet``, a set name, a ``.toml`` path or the
@@ -368,7 +367,8 @@ class UUVSquareEnv(GainTuningEnv):
     ``"etxiae"`` (default), ``"path-iae"``, ``"completion-time"``, ``"energy"``,
     ``"path-iae+time"``; the reward is minus the log of the objective, or a mapping of terms
     to weights); ``info["task_cost"]`` keeps the paper's.
-    Without ``scenarios`` and ``objective`` the environment is the paper's, bit for bit.
+    With ``scenarios`` no trail is recorded (``record_trail`` and rendering apply to the nominal
+    env). Without ``scenarios`` and ``objective`` the environment is the paper's, bit for bit.
 
     ## Version History
 
