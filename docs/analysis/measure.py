@@ -14,7 +14,7 @@ import numpy as np
 from tuners.backends.model_based import design_gains
 from tuners.paper import REPORTED, STAGED
 from uuv_envs import DOFS, MANUAL_GAINS, SquareTask, StepTask, simulate
-from uuv_envs.analysis import closed_loop, linearization
+from uuv_envs.analysis import closed_loop, linearization, sampled_step_response
 from uuv_envs.tasks import STEP_AMPLITUDES
 
 warnings.filterwarnings("ignore")
@@ -33,6 +33,22 @@ def small_step_table(gains, scale):
         tl = tr.t_s[tr.t_s >= 1.0] - 1.0
         resp = control.forced_response(t_cl[i, i], T=tl, U=np.full(tl.size, a))
         iae_l = np.trapezoid(np.abs(a - np.asarray(resp.outputs).reshape(-1)), tl)
+        rows.append((d, iae_nl / abs(scale), iae_l / abs(scale), iae_l / iae_nl - 1.0))
+    return rows
+
+
+def sampled_table(gains, scale, t_step_s=1.0):
+    lin = linearization(include_delay=False)
+    d_s = t_step_s + 19.0
+    base = simulate(gains, StepTask(dof="x", amplitude=0.0, t_step_s=t_step_s, duration_s=d_s), record_trail=True).trail
+    rows = []
+    for i, d in enumerate(DOFS):
+        a = scale * STEP_AMPLITUDES[d]
+        tr = simulate(gains, StepTask(dof=d, amplitude=a, t_step_s=t_step_s, duration_s=d_s), record_trail=True).trail
+        dy = (tr.measurement - base.measurement)[:, i]
+        iae_nl = np.trapezoid(np.abs(tr.reference[:, i] - dy), tr.t_s)
+        t, r, y = sampled_step_response(lin, gains, d, a, t_step_s=t_step_s, duration_s=d_s)
+        iae_l = np.trapezoid(np.abs(r[:, i] - y[:, i]), t)
         rows.append((d, iae_nl / abs(scale), iae_l / abs(scale), iae_l / iae_nl - 1.0))
     return rows
 
@@ -58,8 +74,12 @@ def main() -> None:
     print(f"paper ({STAGED}): completion {rep['completion_s']} s, eTxIAE {rep['etxiae']:.3g} "
           f"(ln {np.log(rep['etxiae']):.2f}); manual reported {REPORTED['manual']['completion_s']} s")
     for scale in (0.01, 0.001):
-        print(f"manual gains, steps of {scale:g} x the paper's: IAE / scale (nonlinear, linear, rel. diff)")
+        print(f"manual gains, steps of {scale:g} x the paper's: IAE / scale (nonlinear, continuous linear, rel. diff)")
         for d, a, b, r in small_step_table(np.array(MANUAL_GAINS), scale):
+            print(f"  {d:5s} {a:.4f} {b:.4f} {r:+.3%}")
+    for scale, ts in ((0.01, 1.0), (0.001, 1.0), (0.001, 30.0)):
+        print(f"manual gains, steps of {scale:g} x the paper's at t = {ts:g} s: IAE / scale (nonlinear, sampled linear, diff)")
+        for d, a, b, r in sampled_table(np.array(MANUAL_GAINS), scale, ts):
             print(f"  {d:5s} {a:.4f} {b:.4f} {r:+.3%}")
 
 
