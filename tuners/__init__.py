@@ -15,6 +15,7 @@ from tuners.optimizer import (
     register_optimizer,
 )
 from tuners.plans import PLANS, Plan, Stage, get_plan, load_plan, plan_names
+from tuners.propose import propose_plan
 from tuners.results import ClosingEvaluation, Evaluation, PlanResult, StageResult
 from tuners.runner import closing_evaluation, run_plan
 from tuners.space import SearchSpace
@@ -32,6 +33,7 @@ __all__ = [
     "get_plan",
     "load_plan",
     "plan_names",
+    "propose_plan",
     "SearchSpace",
     "StageContext",
     "run_stage",

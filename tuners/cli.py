@@ -101,8 +101,21 @@ def _summary(result) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``uuv-tune``; returns 0, or :data:`INTERRUPTED` after SIGINT/SIGTERM (argparse exits with 2)."""
-    parser = argparse.ArgumentParser(prog="uuv-tune", description=__doc__.splitlines()[0])
+    """Run ``uuv-tune``; returns 0, or :data:`INTERRUPTED` after SIGINT/SIGTERM (argparse exits with 2).
+
+    ``uuv-tune analyze ...`` and ``uuv-tune propose ...`` run the coupling analysis and the plan
+    proposal (:mod:`tuners.analyze_cli`, extra ``analysis``).
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in ("analyze", "propose"):
+        from tuners import analyze_cli
+
+        return (analyze_cli.analyze_main if argv[0] == "analyze" else analyze_cli.propose_main)(argv[1:])
+    parser = argparse.ArgumentParser(
+        prog="uuv-tune",
+        description=__doc__.splitlines()[0],
+        epilog="subcommands: 'uuv-tune analyze --help' (loop coupling), 'uuv-tune propose --help' (a plan from it)",
+    )
     parser.add_argument("--plan", default="paper-staged", help=f"{', '.join(plan_names())} or a .toml plan file")
     parser.add_argument("--optimizer", default="gp-bo", help=", ".join(optimizer_names()))
     parser.add_argument("--seed", type=int, default=0, help="run seed (default 0)")

@@ -86,6 +86,7 @@ _REGISTRY: dict[str, str | Factory] = {
     "cmaes": "tuners.backends.cma_es:CMAES",
     "random": "tuners.backends.random_search:RandomSearch",
     "rl": "tuners.backends.rl:RL",
+    "model-based": "tuners.backends.model_based:ModelBased",
 }
 
 # family -> "module:resolver" with ``resolver(member) -> factory``; the module's ``MEMBERS``

@@ -27,17 +27,22 @@ __all__ = [
     "simulate_batch",
     "ENV_IDS",
     "plotting",
+    "analysis",
+    "linearize",
     "validation",
 ]
 __version__ = "0.2.0"
 
 
 def __getattr__(name: str):
-    # ``uuv_envs.plotting`` without an explicit import, but matplotlib only when it is used
-    if name == "plotting":
-        import importlib
+    # ``uuv_envs.plotting`` and ``uuv_envs.analysis`` without an explicit import, but matplotlib
+    # and python-control only when they are used
+    import importlib
 
-        return importlib.import_module("uuv_envs.plotting")
+    if name in ("plotting", "analysis"):
+        return importlib.import_module(f"uuv_envs.{name}")
+    if name == "linearize":
+        return importlib.import_module("uuv_envs.analysis").linearize
     raise AttributeError(f"module 'uuv_envs' has no attribute {name!r}")
 
 from uuv_envs.envs import ENV_IDS, register_envs  # noqa: E402

@@ -18,7 +18,7 @@ from tuners import SearchSpace, Stage
 # stage of the session (test_runner.py::test_first_gp_bo_stage_of_a_process_is_reproducible).
 
 #: Every registered backend; 'rl' needs stable-baselines3 (skipped without it).
-BACKENDS = ("gp-bo", "tpe", "cmaes", "random", "rl")
+BACKENDS = ("gp-bo", "bo", "tpe", "cmaes", "random", "rl", "scipy:Powell")
 
 #: Options that keep each backend quick in these tests.
 FAST_OPTIONS = {"rl": {"algorithm": "td3"}}

@@ -343,3 +343,20 @@ def test_sigterm_before_any_stage_finishes_ends_cleanly_and_leaves_no_folder(tmp
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "interrupted (SIGTERM) before any stage finished; nothing was saved" in err
     assert not (tmp_path / "new").exists()
+
+
+def test_analyze_and_propose_are_subcommands_of_uuv_tune(tmp_path):
+    """Issue 8: ``uuv-tune analyze`` and ``uuv-tune propose`` reach the analysis entry points."""
+    from tuners.cli import main
+    from tuners.plans import load_plan
+    from uuv_envs.gains import DOFS
+
+    with pytest.raises(SystemExit) as exc:
+        main(["analyze", "--help"])
+    assert exc.value.code == 0
+    plan_path = tmp_path / "plan.toml"
+    assert main(["propose", "--gains", "zero", "--out", str(plan_path)]) == 0
+    plan = load_plan(plan_path)
+    # zero gains couple nothing: six independent step stages, one per loop
+    assert len(plan.stages) == 6 and sorted(d for s in plan.stages for d in s.loops) == sorted(DOFS)
+    assert main(["analyze", "--gains", "no-such-gains", "--out", str(tmp_path / "a")]) == 2
