@@ -134,9 +134,9 @@ class ScenarioEvaluator:
         log_cost = log_cost.reshape(k, n)
         agg = np.atleast_1d(self.aggregate(cost))
         agg_log = np.atleast_1d(self.aggregate.of_logs(log_cost))
-        if self.aggregate.kind != "mean" or n > 1:
-            # worst/cvar pick scenarios by cost; for overflowing costs the log decides
-            agg = np.where(np.isfinite(agg), agg, np.exp(np.minimum(agg_log, 709.0)) * np.where(agg_log > 709.0, np.inf, 1.0))
+        if not np.all(np.isfinite(agg)):  # a sum of huge eTxIAE costs overflowed: take it from the log
+            with np.errstate(over="ignore"):
+                agg = np.where(np.isfinite(agg), agg, np.exp(agg_log))
         return ScenarioResult(
             batch=batch,
             cost=cost,
@@ -168,8 +168,9 @@ def evaluate_scenarios(
     is noisy). See :class:`ScenarioEvaluator` for the other arguments.
     """
     owner = "evaluate_scenarios"
-    g = np.asarray(gains, dtype=float) if not isinstance(gains, str) else gains
-    g = as_gain_matrix(np.atleast_2d(g), GAIN_LABELS, owner, name="gains")
+    if np.ndim(gains) == 1:
+        gains = [gains]
+    g = as_gain_matrix(gains, GAIN_LABELS, owner, name="gains")
     ev = ScenarioEvaluator(task, scenarios, plant, dt=dt, objective=objective, aggregate=aggregate, owner=owner)
     seed = check_int(noise_seed, "noise_seed", owner, low=0)
     return ev.run(g, ev.draw_seeds(np.random.default_rng(seed)))
