@@ -119,6 +119,8 @@ class Problem:
         Integration steps of a full episode.
     n_record : int
         Trail samples of a full episode (400 Hz).
+    measured : bool
+        The plant has measurement noise or delay (the kernel variant that models them runs).
     """
 
     task: Task
@@ -129,6 +131,7 @@ class Problem:
     waypoints: np.ndarray
     n_steps: int
     n_record: int
+    measured: bool = False
 
     @property
     def is_step(self) -> bool:
@@ -158,7 +161,13 @@ def _problem(task: Task, plant: PlantConfig, dt: float) -> Problem:
         waypoints=w,
         n_steps=int(round(task.duration_s / dt)),
         n_record=int(round(task.duration_s / plant.control_period_s)) + 1,
+        measured=_measured(_packed_plant(plant)),
     )
+
+
+def _measured(plants: np.ndarray) -> bool:
+    """True if any packed plant (rows of ``plants``) has measurement noise or delay."""
+    return bool(np.any(plants[:, L.P_NOISE : L.P_NOISE + 6] > 0.0) or np.any(plants[:, L.P_MDELAY] > 0.0))
 
 
 def _check_plant_task(plant: object, task: object, owner: str) -> PlantConfig:
@@ -229,8 +238,10 @@ def run_problem(gains: np.ndarray, prob: Problem, *, record_trail: bool = False,
     switch = np.zeros((1, prob.waypoints.shape[0]))
     p = prob.packed_plant[0]
 
+    kernel = K.run_episode_measured if prob.measured else K.run_episode
+
     def call(abort: np.ndarray) -> None:
-        K.run_episode(
+        kernel(
             gains, p, prob.packed_task, prob.waypoints, out[0], switch[0], rec_t, rec_ref, rec_meas, rec_thr, abort, noise_seed
         )
 
@@ -308,11 +319,12 @@ def run_problem_batch(
     m = gains.shape[0]
     plants = prob.packed_plant if plants is None else plants
     seeds = np.zeros(1, dtype=np.int64) if seeds is None else seeds
+    kernel = K.run_batch_measured if (prob.measured or _measured(plants)) else K.run_batch
     out = np.zeros((m, L.O_SIZE))
     switch = np.zeros((m, prob.waypoints.shape[0]))
 
     def call(abort: np.ndarray) -> None:
-        K.run_batch(gains, plants, prob.packed_task, prob.waypoints, out, switch, abort, seeds)
+        kernel(gains, plants, prob.packed_task, prob.waypoints, out, switch, abort, seeds)
 
     t0 = time.perf_counter()
     if m:

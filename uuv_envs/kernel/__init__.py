@@ -15,7 +15,12 @@ The environments, the vector environment and the tuners reach it through
 :mod:`uuv_envs.simulation`.
 """
 
-from uuv_envs.kernel.episode import SOURCE_KEY, run_batch, run_episode
+from uuv_envs.kernel.episode import SOURCE_KEY, run_batch, run_batch_measured, run_episode, run_episode_measured
 from uuv_envs.kernel.packing import crash_penalty, pack_plant, pack_task, runaway_bound_m
 
-__all__ = ["run_episode", "run_batch", "pack_plant", "pack_task", "crash_penalty", "runaway_bound_m", "SOURCE_KEY"]
+__all__ = [
+    "run_episode",
+    "run_batch",
+    "run_episode_measured",
+    "run_batch_measured",
+    "pack_plant", "pack_task", "crash_penalty", "runaway_bound_m", "SOURCE_KEY"]

@@ -6,6 +6,10 @@ step just integrated (:mod:`~uuv_envs.kernel.control`), accumulates the costs an
 metrics, checks for a crash, advances the guidance (:mod:`~uuv_envs.kernel.guidance`), samples
 the controller at 400 Hz and integrates the plant (:mod:`~uuv_envs.kernel.integration`).
 
+:func:`run_episode` and :func:`run_batch` serve plants whose controller measures the true
+outputs; :func:`run_episode_measured` and :func:`run_batch_measured` also model measurement
+noise and delay (``PlantConfig.measurement_noise_std``, ``measurement_delay_s``).
+
 numba's on-disk cache keys a compiled function by its own file and bytecode only, so an edit
 in another kernel module would not recompile the inlined physics. The two entry points are
 therefore closures over a hash of every kernel module's source: numba puts closure variables
@@ -74,7 +78,7 @@ from uuv_envs.kernel.layout import (
     X_THRUST,
 )
 
-__all__ = ["run_episode", "run_batch", "source_key", "SOURCE_KEY"]
+__all__ = ["run_episode", "run_batch", "run_episode_measured", "run_batch_measured", "source_key", "SOURCE_KEY"]
 
 
 def source_key(folder: Path = Path(__file__).parent) -> int:
@@ -90,7 +94,7 @@ def source_key(folder: Path = Path(__file__).parent) -> int:
 SOURCE_KEY = source_key()
 
 
-def _make_episode(source_key: int):
+def _make_episode(source_key: int, measured: bool):
     @nb.njit(**JIT)
     def episode(gains, p, task, waypoints, out, switch_times, rec_t, rec_ref, rec_meas, rec_thrust, abort, seed):
         """Simulate one whole episode and write its cost and metrics into ``out``.
@@ -164,7 +168,7 @@ def _make_episode(source_key: int):
             if noise[i] > 0.0:
                 has_noise = True
         lag_steps = int(p[P_MDELAY]) * int(task[T_SUB])
-        meas = has_noise or lag_steps > 0
+        meas = measured and (has_noise or lag_steps > 0)
         if has_noise:
             np.random.seed(seed)  # noqa: NPY002 - numba seeds its per-thread generator this way
         nz = np.zeros(6)  # noise held over the current control period
@@ -444,7 +448,7 @@ def _make_episode(source_key: int):
     return episode
 
 
-def _make_batch(source_key: int):
+def _make_batch(source_key: int, measured: bool):
     @nb.njit(parallel=True, **JIT)
     def batch(gains, plants, task, waypoints, out, switch_times, abort, seeds):
         """Run :func:`run_episode` for every row of ``gains`` (m, 18) across cores.
@@ -466,10 +470,17 @@ def _make_batch(source_key: int):
             rec_2 = np.empty((0, 6))
             rec_3 = np.empty((0, 6))
             rec_4 = np.empty((0, n))
-            run_episode(gains[b], p, task, waypoints, out[b], switch_times[b], rec_t, rec_2, rec_3, rec_4, abort, sd)
+            if measured:
+                run_episode_measured(gains[b], p, task, waypoints, out[b], switch_times[b], rec_t, rec_2, rec_3, rec_4, abort, sd)
+            else:
+                run_episode(gains[b], p, task, waypoints, out[b], switch_times[b], rec_t, rec_2, rec_3, rec_4, abort, sd)
 
     return batch
 
 
-run_episode = _make_episode(SOURCE_KEY)
-run_batch = _make_batch(SOURCE_KEY)
+# Two compiled variants: ``measured`` is a closure constant, so the plain one has no trace of the
+# noise and delay code (measured: about 15 % of an episode's time when present but unused).
+run_episode = _make_episode(SOURCE_KEY, False)
+run_batch = _make_batch(SOURCE_KEY, False)
+run_episode_measured = _make_episode(SOURCE_KEY, True)
+run_batch_measured = _make_batch(SOURCE_KEY, True)
