@@ -258,7 +258,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                             continue
                 todo.append((st, opt, seed, str(path)))
     if stale_kept:
-        print(f"warning: {stale_kept} of the runs on disk were made by other source code (rerun them with --rerun-stale)", file=sys.stderr)
+        print(
+            f"warning: {stale_kept} of the runs on disk were made by other source code (rerun them with --rerun-stale)",
+            file=sys.stderr,
+        )
     print(f"{len(records)} runs on disk, {len(todo)} to run on {args.workers} workers", file=sys.stderr)
     t0 = time.perf_counter()
     if todo:

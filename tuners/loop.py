@@ -26,7 +26,7 @@ from tuners.results import Evaluation, StageResult
 from tuners.space import SearchSpace
 from uuv_envs.envs import GainTuningEnv
 from uuv_envs.gains import loop_slice
-from uuv_envs.simulation import EpisodeBatch, simulate_batch
+from uuv_envs.simulation import EpisodeBatch
 
 __all__ = ["StageContext", "run_stage", "stage_seed"]
 
@@ -92,10 +92,15 @@ class StageContext:
         return bool(self.env.log_reward)
 
     def evaluate(self, gains: np.ndarray) -> EpisodeBatch:
-        """Simulate tuned gains of shape (k, d) (physical units) in one batched call."""
+        """Simulate tuned gains of shape (k, d) (physical units) in one batched call.
+
+        Through the env's own :meth:`~uuv_envs.envs.GainTuningEnv.evaluate_gains`, so a stage's
+        ``scenarios``, ``aggregate`` and ``objective`` (in ``env_kwargs``) are what it is tuned on;
+        for a nominal env this is :func:`uuv_envs.simulate_batch` bit for bit.
+        """
         full = np.tile(self.base_gains, (gains.shape[0], 1))
         full[:, self.stage.slots] = gains
-        return simulate_batch(full, self.env.task, self.env.plant, dt=self.env.dt)
+        return self.env.evaluate_gains(full)
 
 
 def _check_points(u: object, dim: int, name: str) -> np.ndarray:
@@ -152,6 +157,7 @@ def run_stage(
     validate_options(factory, options, name)
     t_load = time.perf_counter() - t_start
     ctx = StageContext.build(stage, inherited)
+    ctx.env.reset(seed=stage_seed(seed, stage.name))  # the scenarios' noise seeds follow the stage seed
     threshold = stage.cost_threshold
     budget = stage.max_evaluations
     sseed = stage_seed(seed, stage.name)

@@ -378,3 +378,14 @@ def check_plan(plan: Plan) -> None:
             gym.make(st.env_id, loops=st.loops, base_gains=st.base_gains, **st.env_kwargs).close()
         except (TypeError, ValueError) as exc:
             raise type(exc)(f"Stage {st.name!r} of plan {plan.name!r}: {exc}") from None
+
+
+def _register_robust_plans() -> None:
+    """``paper-staged-robust`` and ``paper-simultaneous-robust`` (:mod:`tuners.robust`)."""
+    from tuners.robust import ROBUST_SQUARE, ROBUST_STAGED, paper_staged_robust, square_robust
+
+    PLANS[ROBUST_STAGED] = paper_staged_robust()
+    PLANS[ROBUST_SQUARE] = square_robust()
+
+
+_register_robust_plans()

@@ -13,7 +13,6 @@ import types
 import mpmath
 import numpy as np
 import pytest
-
 from threadpoolctl import threadpool_limits
 
 import tuners
@@ -224,7 +223,7 @@ def test_log_ei_gradient_matches_finite_differences():
         dmu, dsig = rng.normal(size=3), rng.normal(size=3) * 0.1
         mu0, s0 = -z * 0.5, 0.5
 
-        def f(t):
+        def f(t, mu0=mu0, dmu=dmu, s0=s0, dsig=dsig):
             return float(log_expected_improvement(np.array([mu0 + dmu @ t]), np.array([s0 + dsig @ t]), 0.0)[0])
 
         _, g = log_expected_improvement_grad(mu0, s0, dmu, dsig, 0.0)

@@ -21,8 +21,12 @@ def _names(waves):
 
 
 def test_builtin_plan_names():
-    assert plan_names() == ("paper-staged", "paper-simultaneous")
+    assert plan_names() == ("paper-staged", "paper-simultaneous", "paper-staged-robust", "paper-simultaneous-robust")
     assert set(tuners.PLANS) == set(plan_names())
+    # the robust plans are the paper's stages on scenario sets (issue 9)
+    robust, paper = tuners.PLANS["paper-staged-robust"], tuners.PLANS["paper-staged"]
+    assert [s.name for s in robust.stages] == [s.name for s in paper.stages]
+    assert all("scenarios" in s.env_kwargs for s in robust.stages)
 
 
 def test_paper_staged_is_the_papers_plan():

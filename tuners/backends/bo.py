@@ -145,7 +145,9 @@ class _Options:
         check_int(self.n_candidates, "n_candidates", o, low=1)
         check_int(self.n_local, "n_local", o, low=0)
         if isinstance(self.local_scales, (str, bytes)) or not hasattr(self.local_scales, "__iter__"):
-            raise TypeError(f"The 'local_scales' parameter of {o} must be a sequence of floats. Got {self.local_scales!r} instead.")
+            raise TypeError(
+                f"The 'local_scales' parameter of {o} must be a sequence of floats. Got {self.local_scales!r} instead."
+            )
         for s in self.local_scales:
             check_real(s, "local_scales", o, low=0.0, high=1.0, low_open=True)
         object.__setattr__(self, "local_scales", tuple(float(s) for s in self.local_scales))

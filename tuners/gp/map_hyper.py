@@ -157,7 +157,10 @@ def fit_map_hyper(
         res = minimize(neg_log_post, theta0, jac=True, method="L-BFGS-B", bounds=bounds, options={"maxiter": maxiter})
         th = res.x
         h = Hyper(
-            signal_var=math.exp(th[0]), length_scale=np.exp(th[1 : 1 + d]), noise_var=math.exp(th[-1]), log_likelihood=-float(res.fun)
+            signal_var=math.exp(th[0]),
+            length_scale=np.exp(th[1 : 1 + d]),
+            noise_var=math.exp(th[-1]),
+            log_likelihood=-float(res.fun),
         )
         if best is None or h.log_likelihood > best.log_likelihood:
             best = h
