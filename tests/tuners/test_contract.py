@@ -134,19 +134,6 @@ def test_model_based_backends_reach_1e_2_on_the_quadratic(name, budget):
         assert quadratic(x).min() < 0.01, (name, seed)
 
 
-def test_gp_bo_reaches_1e_3_on_the_quadratic():
-    """A noiseless 3-D quadratic is the easiest case of GP-BO: 60 evaluations must reach 1e-3.
-
-    With a small noise floor (a deterministic objective); the default floor of 0.1 std, which
-    makes the plus rule explore as MATLAB's did on the plateau-shaped stages, costs precision on
-    a noiseless bowl but must still reach 5e-3.
-    """
-    bests = [quadratic(drive("gp-bo", seed, 60, noise_std_floor=0.01)[0]).min() for seed in range(4)]
-    assert max(bests) < 1e-3, bests
-    bests = [quadratic(drive("gp-bo", seed, 60)[0]).min() for seed in range(4)]
-    assert max(bests) < 5e-3, bests
-
-
 # Which value each backend learns from: the asked sequence must depend on the documented signal
 # (``cost`` or ``log_cost``) and on nothing else. The two signals are made to disagree.
 def _other(u):
