@@ -15,9 +15,8 @@ benchmark uses 1000), so that the held-out scenarios are not the ones tuned on.
 
 from __future__ import annotations
 
-import contextlib
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, replace
 from typing import Any
 
@@ -37,7 +36,6 @@ __all__ = [
     "square_robust",
     "ScenarioClosing",
     "closing_over_scenarios",
-    "env_evaluation",
     "run_robust_plan",
 ]
 
@@ -191,49 +189,16 @@ def closing_over_scenarios(
     )
 
 
-@contextlib.contextmanager
-def env_evaluation() -> Iterator[None]:
-    """Make :meth:`tuners.loop.StageContext.evaluate` go through the stage's environment.
-
-    ``StageContext.evaluate`` simulates the env's task on the env's nominal plant, so a stage
-    whose ``env_kwargs`` carry ``scenarios`` / ``objective`` would be tuned on the nominal cost.
-    Inside this context it calls :meth:`uuv_envs.envs.GainTuningEnv.evaluate_gains`, which is
-    bit for bit the same for a nominal env. In-process only (worker processes of
-    ``run_plan(workers > 1)`` do not see it). To be replaced by that one-line change in
-    :mod:`tuners.loop`.
-    """
-    from tuners.loop import StageContext
-
-    original = StageContext.evaluate
-
-    def evaluate(self: StageContext, gains: np.ndarray):
-        full = np.tile(self.base_gains, (gains.shape[0], 1))
-        full[:, self.stage.slots] = gains
-        return self.env.evaluate_gains(full)
-
-    StageContext.evaluate = evaluate
-    try:
-        yield
-    finally:
-        StageContext.evaluate = original
-
-
 def run_robust_plan(plan: Plan | str, optimizer: str = "tpe", **kwargs: Any):
-    """:func:`tuners.runner.run_plan` with the stages evaluated through their environments (one process).
+    """:func:`tuners.runner.run_plan` of a robust plan (a Plan or a plan name).
 
-    ``plan`` may be a Plan, a built-in name, ``"paper-staged-robust"`` or
-    ``"paper-simultaneous-robust"`` (with the defaults of :func:`paper_staged_robust`).
+    Stages are evaluated through their environments (:meth:`tuners.loop.StageContext.evaluate`),
+    so the scenarios, aggregate and objective in a stage's ``env_kwargs`` are what it is tuned
+    on; ``"paper-staged-robust"`` and ``"paper-simultaneous-robust"`` are built-in plans.
     """
     from tuners.runner import run_plan
 
-    if plan == ROBUST_STAGED:
-        plan = paper_staged_robust()
-    elif plan == ROBUST_SQUARE:
-        plan = square_robust()
-    if kwargs.get("workers", 1) != 1:
-        raise ValueError("run_robust_plan runs in one process: 'workers' must be 1.")
-    with env_evaluation():
-        return run_plan(plan, optimizer, **kwargs)
+    return run_plan(plan, optimizer, **kwargs)
 
 
 def stage_with(stage: Stage, **env_kwargs: Any) -> Stage:

@@ -1,4 +1,4 @@
-"""Robust plans, the env-evaluation bridge and the closing flight over held-out scenarios (issue 9)."""
+"""Robust plans, stages tuned on the robust cost and the closing flight over held-out scenarios (issue 9)."""
 
 from __future__ import annotations
 
@@ -14,11 +14,10 @@ from tuners.plans import PLANS, Stage, check_plan, plan_from_dict
 from tuners.robust import (
     ROBUST_STAGED,
     closing_over_scenarios,
-    env_evaluation,
     paper_staged_robust,
     square_robust,
 )
-from uuv_envs import MANUAL_GAINS
+from uuv_envs import MANUAL_GAINS, StepTask, simulate
 
 
 def test_paper_staged_robust_is_the_paper_plan_with_scenarios_on_every_stage():
@@ -59,21 +58,25 @@ def test_a_robust_plan_can_be_written_in_toml_form():
     check_plan(plan)
 
 
-def test_stage_through_the_bridge_is_tuned_on_the_robust_cost():
+def test_a_stage_with_scenarios_is_tuned_on_the_robust_cost():
     kw = {"scenarios": {"name": "uncertain-10", "n": 3, "seed": 0}, "aggregate": "worst", "duration_s": 5.0}
     stage = Stage(name="yaw", env_id="UUVStep-yaw", env_kwargs=kw, max_evaluations=6)
-    with env_evaluation():
-        r = run_stage(stage, "random", seed=0)
+    r = run_stage(stage, "random", seed=0)
     env = gym.make("UUVStep-yaw", **kw)
     env.reset(seed=0)
     for e in r.evaluations[:3]:
         assert e.cost == env.step(np.asarray(e.gains))[-1]["cost"]  # the worst of the 3 scenarios
-    # and a nominal stage gives the same result with or without the bridge
+    # and a nominal stage is tuned on the plain episode, bit for bit
     nominal = Stage(name="yaw", env_id="UUVStep-yaw", env_kwargs={"duration_s": 5.0}, max_evaluations=6)
-    with env_evaluation():
-        a = run_stage(nominal, "random", seed=0)
-    b = run_stage(nominal, "random", seed=0)
-    assert [e.cost for e in a.evaluations] == [e.cost for e in b.evaluations]
+    a = run_stage(nominal, "random", seed=0)
+    task = StepTask(dof="yaw", duration_s=5.0)
+
+    def full(g):  # the yaw stage's context: every other gain at zero (SPEC 5.5)
+        out = np.zeros(18)
+        out[15:18] = g
+        return out
+
+    assert [e.cost for e in a.evaluations] == [simulate(full(e.gains), task).cost for e in a.evaluations]
 
 
 def test_closing_over_the_nominal_set_is_the_papers_manual_closing():
