@@ -264,8 +264,8 @@ class UUVStepEnv(GainTuningEnv):
     * 0.1.0: initial release (the ids carry no version suffix; the environment's behaviour is
       that of the package version).
     * 0.2.0: ``wall_time`` in ``info`` only with ``record_timing=True``; ``step`` before
-      ``reset`` raises; a vehicle carried by the current is not a runaway.
-    * 0.3.0: ``scenarios``, ``aggregate``, ``objective`` and ``noise_seed``.
+      ``reset`` raises; a vehicle carried by the current is not a runaway; ``scenarios``,
+      ``aggregate``, ``objective`` and ``noise_seed``.
     """
 
     def __init__(
@@ -375,8 +375,8 @@ class UUVSquareEnv(GainTuningEnv):
     * 0.1.0: initial release (the ids carry no version suffix; the environment's behaviour is
       that of the package version).
     * 0.2.0: ``wall_time`` in ``info`` only with ``record_timing=True``; ``step`` before
-      ``reset`` raises; a vehicle carried by the current is not a runaway.
-    * 0.3.0: ``scenarios``, ``aggregate``, ``objective`` and ``noise_seed``.
+      ``reset`` raises; a vehicle carried by the current is not a runaway; ``scenarios``,
+      ``aggregate``, ``objective`` and ``noise_seed``.
     """
 
     def __init__(

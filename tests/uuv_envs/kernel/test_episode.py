@@ -1,59 +1,13 @@
 """Whole episodes of the compiled kernel (uuv_envs.kernel.episode): properties at rest and under aggressive gains.
-
-``vehicle_derivatives`` returns M^-1 f; multiplying by the mass matrix recovers the generalised
-force f = tau + M_A nu_c' - C(nu) nu - D nu_r - g(eta), which is what the checks look at.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
+from tests.uuv_envs.kernel.helpers import NEUTRAL_VOLUME
 from uuv_envs import MANUAL_GAINS, PlantConfig, StepTask, VehicleParams, simulate
-from uuv_envs.kernel import kinetics, pack_plant
-
-DEFAULT = VehicleParams()
-NEUTRAL_VOLUME = DEFAULT.mass_kg / DEFAULT.water_density_kgpm3  # weight == buoyancy
-
-
-def state(q=(1.0, 0.0, 0.0, 0.0), nu=(0.0,) * 6, pos=(0.0, 0.0, 0.0)) -> np.ndarray:
-    x = np.zeros(21)
-    x[0:3] = pos
-    x[3:7] = q
-    x[7:13] = nu
-    return x
-
-
-def force(x, plant: PlantConfig, tau=np.zeros(6)) -> np.ndarray:
-    """The generalised force f (body axes) at state x."""
-    dx = np.zeros(21)
-    kinetics.vehicle_derivatives(x, pack(plant), np.asarray(tau, dtype=float), dx)
-    return plant.vehicle.mass_matrix @ dx[7:13]
-
-
-def derivative(x, plant: PlantConfig, tau=np.zeros(6)) -> np.ndarray:
-    dx = np.zeros(21)
-    kinetics.vehicle_derivatives(x, pack(plant), np.asarray(tau, dtype=float), dx)
-    return dx
-
-
-def random_unit_quaternions(n: int, seed: int) -> np.ndarray:
-    q = np.random.default_rng(seed).normal(size=(n, 4))
-    return q / np.linalg.norm(q, axis=1, keepdims=True)
-
-
-def rot(q) -> np.ndarray:
-    """Body-to-NED rotation of a scalar-first unit quaternion, from scipy (independent of the kernel)."""
-    return Rotation.from_quat([q[1], q[2], q[3], q[0]]).as_matrix()
-
-
-# ------------------------------------------------------------------ forces at rest
-
-
-def pack(plant: PlantConfig) -> np.ndarray:
-    """The packed plant vector the kernel reads."""
-    return pack_plant(plant)
 
 
 @pytest.mark.parametrize("sound", [False, True], ids=["original", "sound"])
