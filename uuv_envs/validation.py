@@ -131,6 +131,25 @@ def check_choice(value: object, name: str, owner: str, choices: Sequence[str]) -
     return str(value)
 
 
+def _real_array(value: object, what: str, expected: str) -> np.ndarray:
+    """``value`` as a float64 array if it holds real numbers only, else a ``TypeError``.
+
+    numpy would convert numeric strings and booleans silently; a gain is a real number. An
+    integer or float array (the hot path of the environments) is only copied.
+    """
+    if isinstance(value, np.ndarray) and value.dtype.kind in "iuf":
+        return value.astype(np.float64, copy=True)
+    if isinstance(value, (str, bytes)):
+        raise TypeError(f"{what} must be {expected}. Got {value!r} instead.")
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"{what} must be {expected}. Got {value!r} instead.") from None
+    if raw.dtype.kind not in "iuf":
+        raise TypeError(f"{what} must be {expected}. Got {value!r} (elements of dtype {raw.dtype}) instead.")
+    return raw.astype(np.float64)
+
+
 def as_gain_array(value: object, labels: Sequence[str], owner: str, name: str = "action") -> np.ndarray:
     """Convert ``value`` to a float64 gain vector of ``len(labels)`` finite entries.
 
@@ -146,29 +165,15 @@ def as_gain_array(value: object, labels: Sequence[str], owner: str, name: str = 
         entry by its label (for example ``'ki_yaw'``).
     """
     n = len(labels)
+    what = f"The {name!r} of {owner}"
     expected = f"an array of shape ({n},) of finite real gains [{', '.join(labels)}]"
-    if isinstance(value, np.ndarray) and value.dtype.kind in "iuf":
-        arr = value.astype(np.float64, copy=True)
-    else:
-        if isinstance(value, (str, bytes)):
-            raise TypeError(f"The {name!r} of {owner} must be {expected}. Got {value!r} instead.")
-        try:
-            raw = np.asarray(value)
-        except (TypeError, ValueError):
-            raise TypeError(f"The {name!r} of {owner} must be {expected}. Got {value!r} instead.") from None
-        if raw.dtype.kind not in "iuf":
-            raise TypeError(
-                f"The {name!r} of {owner} must be {expected}. Got {value!r} (elements of dtype {raw.dtype}) instead."
-            )
-        arr = raw.astype(np.float64)
+    arr = _real_array(value, what, expected)
     if arr.shape != (n,):
-        raise ValueError(f"The {name!r} of {owner} must be {expected}. Got an array of shape {arr.shape} instead.")
+        raise ValueError(f"{what} must be {expected}. Got an array of shape {arr.shape} instead.")
     bad = ~np.isfinite(arr)
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
-        raise ValueError(
-            f"The {name!r} of {owner} must hold finite gains. Got {arr[i]!r} for {labels[i]!r} (index {i}) instead."
-        )
+        raise ValueError(f"{what} must hold finite gains. Got {arr[i]!r} for {labels[i]!r} (index {i}) instead.")
     return arr
 
 
@@ -181,25 +186,13 @@ def as_gain_matrix(
     named by its label and row. ``rows`` fixes m.
     """
     n = len(labels)
+    what = f"The {name!r} parameter of {owner}"
     expected = f"an array of shape ({'m' if rows is None else rows}, {n}) of finite real gains"
-    if isinstance(value, (str, bytes)):
-        raise TypeError(f"The {name!r} parameter of {owner} must be {expected}. Got {value!r} instead.")
-    try:
-        raw = np.asarray(value)
-    except (TypeError, ValueError):
-        raise TypeError(f"The {name!r} parameter of {owner} must be {expected}. Got {value!r} instead.") from None
-    if raw.dtype.kind not in "iuf":
-        raise TypeError(f"The {name!r} parameter of {owner} must be {expected}. Got elements of dtype {raw.dtype} instead.")
-    arr = np.array(raw, dtype=np.float64, ndmin=2, order="C")
+    arr = np.array(_real_array(value, what, expected), ndmin=2, order="C")
     if arr.ndim != 2 or arr.shape[1] != n or (rows is not None and arr.shape[0] != rows):
-        raise ValueError(
-            f"The {name!r} parameter of {owner} must be {expected}. Got an array of shape {np.shape(value)} instead."
-        )
+        raise ValueError(f"{what} must be {expected}. Got an array of shape {np.shape(value)} instead.")
     bad = ~np.isfinite(arr)
     if bad.any():
         r, c = np.argwhere(bad)[0]
-        raise ValueError(
-            f"The {name!r} parameter of {owner} must hold finite gains. "
-            f"Got {arr[r, c]!r} for {labels[c]!r} in row {r} instead."
-        )
+        raise ValueError(f"{what} must hold finite gains. Got {arr[r, c]!r} for {labels[c]!r} in row {r} instead.")
     return arr
