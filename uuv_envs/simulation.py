@@ -317,9 +317,10 @@ def run_problem_batch(
     realisations.
     """
     m = gains.shape[0]
+    measured = prob.measured if plants is None else _measured(plants)
+    kernel = K.run_batch_measured if measured else K.run_batch
     plants = prob.packed_plant if plants is None else plants
     seeds = np.zeros(1, dtype=np.int64) if seeds is None else seeds
-    kernel = K.run_batch_measured if (prob.measured or _measured(plants)) else K.run_batch
     out = np.zeros((m, L.O_SIZE))
     switch = np.zeros((m, prob.waypoints.shape[0]))
 
