@@ -9,6 +9,7 @@ One concept per module, in Fossen's notation with the SPEC section each implemen
 * :mod:`~uuv_envs.kernel.integration` - RK4 with the exact thruster lag;
 * :mod:`~uuv_envs.kernel.control` - the six PIDs and thrust allocation;
 * :mod:`~uuv_envs.kernel.guidance` - waypoint distances and dense checks;
+* :mod:`~uuv_envs.kernel.noise` - the seeded measurement-noise generator;
 * :mod:`~uuv_envs.kernel.episode` - the episode driver and the batch across cores.
 
 The environments, the vector environment and the tuners reach it through

@@ -29,6 +29,7 @@ from uuv_envs.kernel.control import control_sample, pid_step
 from uuv_envs.kernel.guidance import dense_event, weighted_distance
 from uuv_envs.kernel.integration import generalised_force, plant_step
 from uuv_envs.kernel.kinematics import outputs
+from uuv_envs.kernel.noise import seed_state, standard_normals
 from uuv_envs.kernel.layout import (
     ABORT_POLL,
     JIT,
@@ -169,12 +170,18 @@ def _make_episode(source_key: int, measured: bool):
                 has_noise = True
         lag_steps = int(p[P_MDELAY]) * int(task[T_SUB])
         meas = measured and (has_noise or lag_steps > 0)
+        rng = np.zeros(1, dtype=np.uint64)  # the episode's own generator (kernel/noise.py)
         if has_noise:
-            np.random.seed(seed)  # noqa: NPY002 - numba seeds its per-thread generator this way
+            seed_state(rng, seed)
         nz = np.zeros(6)  # noise held over the current control period
+        fresh = np.zeros(6)
         n_buf = lag_steps + 1
-        ybuf = np.zeros((n_buf, 6))  # true outputs and rates of the last lag_steps + 1 instants
+        # ring of the true outputs and rates of the last lag_steps + 1 instants: slot ``head`` gets
+        # the newest, slot ``head + 1`` (mod n_buf) holds the one lag_steps ago (the initial outputs,
+        # which fill every slot at k = 0, before the delay has elapsed)
+        ybuf = np.zeros((n_buf, 6))
         dybuf = np.zeros((n_buf, 6))
+        head = 0
         ym0 = np.zeros(6)  # measured outputs and rates at the start of the step ...
         dym0 = np.zeros(6)
         ym1 = np.zeros(6)  # ... and at its end
@@ -183,6 +190,10 @@ def _make_episode(source_key: int, measured: bool):
         dep0 = np.zeros(6)
         ep1 = np.zeros(6)
         dep1 = np.zeros(6)
+        # what the PIDs see: the measured arrays when measuring, else the true ones (one call
+        # site each for the inlined pid_step and control_sample)
+        ce0, cde0, ce1, cde1 = (ep0, dep0, ep1, dep1) if meas else (e0, de0, e1, de1)
+        cy0, cdy0, cy1, cdy1 = (ym0, dym0, ym1, dym1) if meas else (y0, dy0, y1, dy1)
 
         mode = int(task[T_MODE])
         dof = int(task[T_DOF])
@@ -242,13 +253,25 @@ def _make_episode(source_key: int, measured: bool):
             outputs(x, p, y1, dy1)
             if meas:
                 # the delayed true outputs (the initial ones before the delay has elapsed)
-                for i in range(6):
-                    ybuf[k % n_buf, i] = y1[i]
-                    dybuf[k % n_buf, i] = dy1[i]
-                kd_ = k - lag_steps if k >= lag_steps else 0
-                for i in range(6):
-                    ym1[i] = ybuf[kd_ % n_buf, i] + nz[i]
-                    dym1[i] = dybuf[kd_ % n_buf, i]
+                if lag_steps == 0:
+                    for i in range(6):
+                        ym1[i] = y1[i] + nz[i]
+                        dym1[i] = dy1[i]
+                elif k == 0:
+                    for j in range(n_buf):
+                        for i in range(6):
+                            ybuf[j, i] = y1[i]
+                            dybuf[j, i] = dy1[i]
+                else:
+                    head = head + 1 if head + 1 < n_buf else 0
+                    for i in range(6):
+                        ybuf[head, i] = y1[i]
+                        dybuf[head, i] = dy1[i]
+                if lag_steps > 0:
+                    tail = head + 1 if head + 1 < n_buf else 0
+                    for i in range(6):
+                        ym1[i] = ybuf[tail, i] + nz[i]
+                        dym1[i] = dybuf[tail, i]
             if mode == MODE_SQUARE:
                 if t - lse_shift > 256.0:
                     new_shift = math.floor(t / 256.0) * 256.0
@@ -270,9 +293,7 @@ def _make_episode(source_key: int, measured: bool):
                     for i in range(6):
                         ep1[i] = ref[i] - ym1[i]
                         dep1[i] = -dym1[i]
-                    pid_step(c, gains, p, fw, dt, ep0, dep0, ep1, dep1, ym0, dym0, ym1, dym1)
-                else:
-                    pid_step(c, gains, p, fw, dt, e0, de0, e1, de1, y0, dy0, y1, dy1)
+                pid_step(c, gains, p, fw, dt, ce0, cde0, ce1, cde1, cy0, cdy0, cy1, cdy1)
                 if mode == MODE_SQUARE and n_chk > 1:
                     thr = final if idx == n_wp - 1 else radius
                     tau_ev = dense_event(ref, wts, thr, dt, n_chk, y0, dy0, y1, dy1, ye)
@@ -384,10 +405,11 @@ def _make_episode(source_key: int, measured: bool):
             lse_sum += 0.5 * s_right * ewt
             if meas:
                 if has_noise and k % sub == 0:  # a new noise sample, held over the period
+                    standard_normals(rng, fresh)
                     for i in range(6):
-                        fresh = np.random.normal() * noise[i]  # noqa: NPY002 - numba's per-thread generator
-                        ym1[i] += fresh - nz[i]
-                        nz[i] = fresh
+                        fresh[i] *= noise[i]
+                        ym1[i] += fresh[i] - nz[i]
+                        nz[i] = fresh[i]
                 for i in range(6):
                     ym0[i] = ym1[i]
                     dym0[i] = dym1[i]
@@ -395,14 +417,12 @@ def _make_episode(source_key: int, measured: bool):
                     dep0[i] = -dym1[i]
             # ---- controller sample (400 Hz) through the one-sample delay
             if k % sub == 0:
-                em = ep0 if meas else e0
-                ymeas = ym0 if meas else y0
                 if delay:
                     for j in range(n):
                         held[j] = stored[j]
-                    ok = control_sample(x, c, gains, p, em, ymeas, stored)
+                    ok = control_sample(x, c, gains, p, ce0, cy0, stored)
                 else:
-                    ok = control_sample(x, c, gains, p, em, ymeas, held)
+                    ok = control_sample(x, c, gains, p, ce0, cy0, held)
                 if not ok:
                     crashed = True
                     k_end = k
