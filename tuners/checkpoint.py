@@ -1,12 +1,13 @@
 """Run folders and finished stages on disk, so that an interrupted plan resumes where it stopped.
 
 A run folder is named after the plan, the optimiser, the seed and a short hash of everything else
-that changes the result (the options, the budget scale, the closing cap), so that runs with other
-options never overwrite each other. Each finished stage is written atomically (a temporary file,
-then a rename) to ``stages/<stage>.json`` with a fingerprint of what produced it: the stage's
-definition, the optimiser, its options, the run seed and the gains it inherited. A stage file is
-reused only when its fingerprint matches, so a resumed run gives the result of an uninterrupted
-one (stage seeds depend only on the run seed and the stage name, :func:`tuners.loop.stage_seed`).
+that changes the result (the options, the budget scale, the closing cap and, when asked for, the
+held-out scenario set of the closing), so that runs with other options never overwrite each
+other. Each finished stage is written atomically (a temporary file, then a rename) to
+``stages/<stage>.json`` with a fingerprint of what produced it: the stage's definition, the
+optimiser, its options, the run seed and the gains it inherited. A stage file is reused only
+when its fingerprint matches, so a resumed run gives the result of an uninterrupted one (stage
+seeds depend only on the run seed and the stage name, :func:`tuners.loop.stage_seed`).
 """
 
 from __future__ import annotations
@@ -53,16 +54,24 @@ def run_folder_name(
     options: Mapping[str, Any],
     budget_scale: float,
     closing_cap_s: float | None,
+    closing_scenarios: Mapping[str, Any] | None = None,
 ) -> str:
     """``<plan>_<optimizer>_seed<seed>_<hash>``, the hash over the optimiser, options, budget scale and cap.
+
+    ``closing_scenarios`` (the held-out set ``{"name", "n", "seed"}`` of the closing, see
+    :func:`tuners.robust.check_closing_scenarios`) enters the hash only when given, so the
+    folders of runs without it keep their names.
 
     ``plan`` must already be a safe file name (:func:`tuners.names.check_file_name`); the
     optimiser name is made one (``optuna:TPESampler`` -> ``optuna-TPESampler``), and the full
     name is in the hash, so two optimisers never share a folder.
     """
-    h = short_hash(
-        {"optimizer": optimizer, "options": dict(options), "budget_scale": float(budget_scale), "closing_cap_s": closing_cap_s}
-    )
+    what: dict[str, Any] = {
+        "optimizer": optimizer, "options": dict(options), "budget_scale": float(budget_scale), "closing_cap_s": closing_cap_s
+    }
+    if closing_scenarios is not None:
+        what["closing_scenarios"] = dict(closing_scenarios)
+    h = short_hash(what)
     return f"{plan}_{safe_file_name(optimizer)}_seed{int(seed)}_{h}"
 
 

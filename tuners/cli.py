@@ -1,9 +1,12 @@
 """``uuv-tune``: run a tuning plan with one optimiser, write a JSON record and figures.
 
-Example: ``uuv-tune --plan paper-staged --optimizer gp-bo --seed 0 --out runs/``
+Example: ``uuv-tune --plan paper-staged --optimizer gp-bo --seed 0 --out runs/``; add
+``--closing-scenarios all --closing-n 200`` to fly the final and the manual gains over 200
+held-out scenarios too (completion rate, median / p90 / worst completion time, crashes).
 
 The run folder is ``<out>/<plan>_<optimizer>_seed<seed>_<hash>``, the hash over the options,
-the budget scale and the closing cap, so that other options never overwrite a run. Each stage
+the budget scale, the closing cap and (only when given) the held-out scenario set, so that
+other options never overwrite a run. Each stage
 is written to ``stages/<stage>.json`` in it as soon as it finishes; Ctrl-C (SIGINT) or SIGTERM
 ends the run with exit code 130 and a message, and the same command run again resumes from the
 finished stages. Nothing is left behind by a run stopped before its first stage finished.
@@ -19,11 +22,13 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from tuners.checkpoint import StageStore, run_folder_name
+from tuners.checkpoint import StageStore, run_folder_name, short_hash
 from tuners.optimizer import check_optimizer_name, check_options, optimizer_names
 from tuners.plans import check_plan, get_plan, plan_names
+from tuners.robust import HELDOUT_N, HELDOUT_SEED, check_closing_scenarios
+from uuv_envs.scenarios import SET_NAMES
 
-__all__ = ["main", "INTERRUPTED"]
+__all__ = ["main", "mo_main", "INTERRUPTED"]
 
 #: Exit code of an interrupted run (SIGINT or SIGTERM), as a shell reports Ctrl-C.
 INTERRUPTED = 130
@@ -75,6 +80,22 @@ def _options(text: str | None) -> dict:
     return value
 
 
+def _heldout(args: argparse.Namespace) -> dict | None:
+    """The held-out set of --closing-scenarios/-n/-seed, with the flags' names in the errors."""
+    if args.closing_scenarios is None and (args.closing_n is not None or args.closing_seed is not None):
+        flags = " and ".join(f for f, v in (("--closing-n", args.closing_n), ("--closing-seed", args.closing_seed))
+                             if v is not None)
+        raise ValueError(f"{flags} need{'s' if ' and ' not in flags else ''} --closing-scenarios NAME "
+                         f"(the held-out set: {', '.join(SET_NAMES)}).")
+    try:
+        return check_closing_scenarios(args.closing_scenarios, args.closing_n, args.closing_seed, "uuv-tune")
+    except ValueError as exc:
+        flag = next((f for f in ("closing_scenarios", "closing_n", "closing_seed") if f"'{f}'" in str(exc)), None)
+        if flag is None:
+            raise
+        raise ValueError(f"--{flag.replace('_', '-')}: {exc}") from None
+
+
 def _summary(result) -> str:
     head = (
         f"{'stage':<8} {'evals':>6} {'best cost':>12} {'threshold':>10} {'reached':>8} "
@@ -97,6 +118,28 @@ def _summary(result) -> str:
         for c in result.closing:
             t = f"{c.completion_time_s:.2f} s" if c.completed else "not completed"
             lines.append(f"  {c.label:<7} eTxIAE {c.cost:.4g}  (ln {c.log_cost:.2f}), completion {t}")
+    if result.scenario_closing:
+        lines += ["", _scenario_summary(result.scenario_closing)]
+    return "\n".join(lines)
+
+
+def _seconds(v: float) -> str:
+    return f"{v:.1f} s" if math.isfinite(v) else "inf"
+
+
+def _scenario_summary(closings) -> str:
+    """The held-out scenario closing as a small table (completion times in s; inf: not completed)."""
+    c0 = closings[0]
+    lines = [
+        f"closing over held-out scenarios {c0.scenarios} (square, cap {c0.cap_s:g} s; inf = not completed):",
+        f"  {'gains':<7} {'completion rate':>16} {'median':>9} {'p90':>9} {'worst':>9} {'crashed':>8}  worst scenario",
+    ]
+    for c in closings:
+        rate = f"{c.completion_rate:.3f} ({c.n_completed}/{c.n_scenarios})"
+        lines.append(
+            f"  {c.label:<7} {rate:>16} {_seconds(c.median_completion_s):>9} {_seconds(c.quantiles_s['q90']):>9} "
+            f"{_seconds(c.worst_completion_s):>9} {c.n_crashed:>8}  {c.worst_scenario} (ln eTxIAE {c.worst_log_cost:.1f})"
+        )
     return "\n".join(lines)
 
 
@@ -111,10 +154,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         from tuners import analyze_cli
 
         return (analyze_cli.analyze_main if argv[0] == "analyze" else analyze_cli.propose_main)(argv[1:])
+    if argv and argv[0] == "mo":
+        return mo_main(argv[1:])
     parser = argparse.ArgumentParser(
         prog="uuv-tune",
         description=__doc__.splitlines()[0],
-        epilog="subcommands: 'uuv-tune analyze --help' (loop coupling), 'uuv-tune propose --help' (a plan from it)",
+        epilog="subcommands: 'uuv-tune analyze --help' (loop coupling), 'uuv-tune propose --help' (a plan from it), "
+        "'uuv-tune mo --help' (a multi-objective stage and its Pareto front)",
     )
     parser.add_argument("--plan", default="paper-staged", help=f"{', '.join(plan_names())} or a .toml plan file")
     parser.add_argument("--optimizer", default="gp-bo", help=", ".join(optimizer_names()))
@@ -124,6 +170,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--budget-scale", type=float, default=1.0, help="multiply every stage budget (quick runs)")
     parser.add_argument("--options", default=None, help="backend options as JSON, e.g. '{\"transform\": \"log\"}'")
     parser.add_argument("--closing-cap", type=float, default=300.0, help="cap of the closing square run, s")
+    parser.add_argument("--closing-scenarios", default=None, metavar="NAME",
+                        help="also fly the final and manual gains over a held-out scenario set: "
+                        f"{', '.join(SET_NAMES)} (default: none)")
+    parser.add_argument("--closing-n", type=int, default=None, metavar="N",
+                        help=f"held-out scenarios (default {HELDOUT_N}; needs --closing-scenarios)")
+    parser.add_argument("--closing-seed", type=int, default=None, metavar="S",
+                        help=f"sampling seed of the held-out set (default {HELDOUT_SEED}, not the training "
+                        "seed 0; needs --closing-scenarios)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
     try:
@@ -138,12 +192,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ValueError(f"--closing-cap must be > 0 s. Got {args.closing_cap} instead.")
         if args.budget_scale != 1.0:
             plan = plan.with_budget_scale(args.budget_scale)
+        heldout = _heldout(args)
         check_options(optimizer, options)
         check_plan(plan)
     except (TypeError, ValueError, ImportError) as exc:
         parser.error(str(exc))
     name = run_folder_name(
-        plan.name, optimizer, args.seed, options=options, budget_scale=args.budget_scale, closing_cap_s=args.closing_cap
+        plan.name, optimizer, args.seed, options=options, budget_scale=args.budget_scale, closing_cap_s=args.closing_cap,
+        closing_scenarios=heldout,
     )
     run_dir = args.out / name
     store = StageStore(run_dir)
@@ -184,6 +240,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             closing_cap_s=args.closing_cap,
             checkpoint=run_dir,
             on_stage=on_stage,
+            **({} if heldout is None else {
+                "closing_scenarios": heldout["name"], "closing_n": heldout["n"], "closing_seed": heldout["seed"]}),
         )
     except KeyboardInterrupt as exc:
         if previous is not None:  # a second Ctrl-C must not break the clean-up
@@ -220,6 +278,138 @@ def main(argv: Sequence[str] | None = None) -> int:
     if resumed:
         print(f"\nresumed: {', '.join(resumed)} loaded from {store.folder}/, not rerun")
     print(f"\nwrote {path} and {', '.join(p.name for p in figures)} in {run_dir}/")
+    return 0
+
+
+# --------------------------------------------------------------------------- uuv-tune mo
+
+
+def _mo_inherited(plan, stage, source: str) -> tuple[dict, str]:
+    """Gains of the loops ``stage`` inherits: ``manual``, ``zero`` or a JSON file (a uuv-tune result or 18 gains)."""
+    import numpy as np
+
+    from uuv_envs import MANUAL_GAINS
+    from uuv_envs.gains import loop_slice
+
+    if source == "zero" or not stage.inherit:
+        return {}, source
+    if source == "manual":
+        gains = np.asarray(MANUAL_GAINS, dtype=float)
+    else:
+        try:
+            data = json.loads(Path(source).read_text())
+        except OSError as exc:
+            raise ValueError(f"--inherit must be 'manual', 'zero' or a JSON file; {source!r} cannot be read "
+                             f"({exc.strerror}).") from None
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"--inherit file {source!r} is not JSON ({exc.msg}).") from None
+        raw = data.get("final_gains") if isinstance(data, dict) else data
+        if not (isinstance(raw, list) and len(raw) == 18 and all(isinstance(v, (int, float)) for v in raw)):
+            raise ValueError(f"--inherit file {source!r} must hold 18 gains (a list, or a uuv-tune result.json "
+                             "with 'final_gains').")
+        gains = np.asarray(raw, dtype=float)
+    by_name = {st.name: st for st in plan.stages}
+    loops = [loop for dep in stage.inherit for loop in by_name[dep].loops]
+    return {loop: gains[loop_slice(loop)] for loop in loops}, source
+
+
+def mo_main(argv: Sequence[str] | None = None) -> int:
+    """``uuv-tune mo``: one stage tuned against a vector of objectives; writes its Pareto front and knee.
+
+    Returns 0, 2 for bad input (argparse's usage error) or :data:`INTERRUPTED` on Ctrl-C /
+    SIGTERM (nothing is written then: the files are written at the end).
+    """
+    from dataclasses import replace
+
+    from tuners.loop import StageContext
+    from tuners.multi_objective import SAMPLERS
+    from uuv_envs.objectives import as_objective
+    from uuv_envs.validation import check_choice, did_you_mean
+
+    parser = argparse.ArgumentParser(
+        prog="uuv-tune mo",
+        description="Tune one stage against two or more objectives (Optuna NSGA-II or multi-objective TPE); "
+        "write the Pareto front (front.csv, front.json with the knee point's gains and the versions), every "
+        "evaluation (evaluations.csv) and the front figure (front.png).",
+    )
+    parser.add_argument("--plan", default="paper-staged", help="the plan holding the stage (default paper-staged)")
+    parser.add_argument("--stage", required=True, help="a stage of the plan (paper-staged: roll, pitch, yaw, x, y, z)")
+    parser.add_argument("--objectives", default="iae,effort",
+                        help="comma-separated objective names of the stage's task (step: iae, ise, itae, overshoot, "
+                        "settling-time, effort; square: etxiae, path-iae, completion-time, energy); default iae,effort")
+    parser.add_argument("--sampler", default="nsga2", help=f"{' or '.join(SAMPLERS)} (default nsga2)")
+    parser.add_argument("--budget", type=int, default=None, help="evaluations (default: the stage's budget)")
+    parser.add_argument("--population-size", type=int, default=20, help="NSGA-II population (default 20)")
+    parser.add_argument("--seed", type=int, default=0, help="run seed (default 0)")
+    parser.add_argument("--inherit", default="manual",
+                        help="gains of the loops the stage inherits: manual (default), zero, or a JSON file "
+                        "(a uuv-tune result.json or a list of 18 gains)")
+    parser.add_argument("--out", type=Path, default=Path("runs"), help="output folder (default runs/)")
+    args = parser.parse_args(argv)
+    try:
+        plan = get_plan(args.plan)
+        names = [st.name for st in plan.stages]
+        if args.stage not in names:
+            raise ValueError(f"--stage must be a stage of plan {plan.name!r} ({', '.join(names)}). "
+                             f"Got {args.stage!r} instead." + did_you_mean(args.stage, names))
+        stage = plan.stages[names.index(args.stage)]
+        if args.budget is not None:
+            if args.budget < 1:
+                raise ValueError(f"--budget must be an int >= 1. Got {args.budget} instead.")
+            stage = replace(stage, max_evaluations=args.budget)
+        sampler = check_choice(args.sampler, "sampler", "uuv-tune mo", SAMPLERS)
+        if args.seed < 0:
+            raise ValueError(f"--seed must be >= 0. Got {args.seed} instead.")
+        if args.population_size < 2:
+            raise ValueError(f"--population-size must be an int >= 2. Got {args.population_size} instead.")
+        objectives = [o.strip() for o in args.objectives.split(",") if o.strip()]
+        if len(objectives) < 2 or len(set(objectives)) != len(objectives):
+            raise ValueError(f"--objectives must name at least 2 distinct objectives, comma-separated. "
+                             f"Got {args.objectives!r} instead.")
+        inherited, inherit_label = _mo_inherited(plan, stage, args.inherit)
+        task = StageContext.build(stage, inherited).env.task
+        for o in objectives:
+            as_objective(o, task, "uuv-tune mo --objectives")
+    except (TypeError, ValueError, ImportError) as exc:
+        parser.error(str(exc))
+    tag = short_hash({"plan": plan.name, "objectives": objectives, "budget": stage.max_evaluations,
+                      "population_size": args.population_size, "inherit": inherit_label})
+    folder = args.out / f"mo_{plan.name}-{stage.name}_{sampler}_seed{args.seed}_{tag}"
+    from tuners.multi_objective import run_multi_objective_stage, save_front
+
+    previous = None
+    try:
+        try:
+            previous = signal.signal(signal.SIGTERM, _on_sigterm)
+        except ValueError:  # not the main thread
+            previous = None
+        result = run_multi_objective_stage(stage, objectives, sampler, seed=args.seed, inherited=inherited,
+                                           population_size=args.population_size)
+    except KeyboardInterrupt as exc:
+        what = "SIGTERM" if isinstance(exc, _Terminated) else "SIGINT"
+        print(f"\nuuv-tune mo: interrupted ({what}); nothing was written.", file=sys.stderr)
+        return INTERRUPTED
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+    try:
+        paths = save_front(result, folder, extra={
+            "plan": plan.name, "inherit": inherit_label, "population_size": args.population_size,
+            "command": "uuv-tune mo " + " ".join(map(str, argv if argv is not None else sys.argv[1:])),
+        })
+    except OSError as exc:
+        parser.error(f"--out {str(args.out)!r} is not a writable folder: {exc.strerror}.")
+    knee = result.knee
+    head = f"  {'index':>5}  " + "  ".join(f"{o:>12}" for o in result.objectives)
+    lines = [f"{stage.name} [{sampler}, seed {args.seed}]: {len(result.evaluations)} evaluations, "
+             f"Pareto front of {len(result.front)} points ({result.wall_time_s:.1f} s wall)", head]
+    for i in result.front:
+        mark = "  <- knee" if i == result.knee_index else ""
+        lines.append(f"  {i:>5}  " + "  ".join(f"{v:>12.5g}" for v in result.evaluations[i].costs) + mark)
+    labels = [f"{loop} {k}" for loop in result.loops for k in ("kp", "ki", "kd")]
+    lines.append("knee gains: " + ", ".join(f"{lab} {g:.4g}" for lab, g in zip(labels, knee.gains)))
+    print("\n".join(lines))
+    print(f"\nwrote {', '.join(p.name for p in paths)} in {folder}/")
     return 0
 
 

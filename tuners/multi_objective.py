@@ -19,11 +19,16 @@ balanced trade-off, independent of the objectives' units. Ties go to the earlies
 
 from __future__ import annotations
 
+import csv
+import json
 import math
+import platform
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from importlib import metadata
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -40,6 +45,7 @@ __all__ = [
     "pareto_front",
     "knee_point",
     "save_front_figure",
+    "save_front",
     "SAMPLERS",
 ]
 
@@ -317,3 +323,83 @@ def save_front_figure(result: MultiObjectiveResult, path: str | Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     return path
+
+
+def _num(v: float) -> float | str:
+    v = float(v)
+    return v if math.isfinite(v) else ("inf" if v > 0 else ("-inf" if v < 0 else "nan"))
+
+
+def _versions() -> dict[str, str | None]:
+    """Versions of the project, Python and the libraries a front depends on (None when not installed)."""
+    out: dict[str, str | None] = {"python": platform.python_version()}
+    for name in ("uuv-tune", "numpy", "optuna", "numba", "gymnasium"):
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:  # pragma: no cover - a checkout never installed
+            out[name] = None
+    return out
+
+
+def _point(result: MultiObjectiveResult, i: int) -> dict[str, Any]:
+    e = result.evaluations[i]
+    return {"index": i, "costs": [_num(v) for v in e.costs], "gains": list(e.gains), "crashed": e.crashed,
+            "completed": e.completed}
+
+
+def save_front(result: MultiObjectiveResult, folder: str | Path, *, extra: Mapping[str, Any] | None = None) -> list[Path]:
+    """Write the front and the knee to ``folder``: ``front.csv``, ``front.json``, ``evaluations.csv``, ``front.png``.
+
+    ``front.csv`` has one row per front point (sorted by the first objective): its index, its
+    objective values, a ``knee`` flag and its tuned gains (physical units). ``front.json`` holds
+    the stage, sampler, seed, objectives, budget and times, the front points, the knee (its
+    tuned and its full 18 gains), the versions of the project and its libraries, and ``extra``
+    (e.g. the command's arguments). ``evaluations.csv`` has every evaluation; ``front.png`` is
+    :func:`save_front_figure`. Files are written through a temporary name and renamed.
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    gain_cols = [f"{loop}_{k}" for loop in result.loops for k in ("kp", "ki", "kd")]
+    obj_cols = list(result.objectives)
+
+    def write_csv(name: str, idx: Sequence[int]) -> Path:
+        path = folder / name
+        tmp = path.with_name(f".{name}.tmp")
+        with tmp.open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["index", *obj_cols, "knee", "on_front", "crashed", "completed", *gain_cols])
+            front = set(result.front)
+            for i in idx:
+                e = result.evaluations[i]
+                w.writerow([i, *(repr(float(v)) for v in e.costs), i == result.knee_index, i in front, e.crashed,
+                            e.completed, *(repr(float(g)) for g in e.gains)])
+        tmp.replace(path)
+        return path
+
+    paths = [write_csv("front.csv", result.front), write_csv("evaluations.csv", range(len(result.evaluations)))]
+    payload = {
+        "schema_version": 1,
+        "versions": _versions(),
+        "stage": result.stage,
+        "env_id": result.env_id,
+        "sampler": result.sampler,
+        "seed": result.seed,
+        "objectives": list(result.objectives),
+        "loops": list(result.loops),
+        "gain_labels": gain_cols,
+        "max_evaluations": result.max_evaluations,
+        "n_evaluations": len(result.evaluations),
+        "sim_time_s": result.sim_time_s,
+        "opt_time_s": result.opt_time_s,
+        "wall_time_s": result.wall_time_s,
+        "front": [_point(result, i) for i in result.front],
+        "knee": {**_point(result, result.knee_index), "full_gains": list(result.knee_gains)},
+        **dict(extra or {}),
+    }
+    path = folder / "front.json"
+    tmp = path.with_name(".front.json.tmp")
+    tmp.write_text(json.dumps(payload, indent=1))
+    tmp.replace(path)
+    paths.append(path)
+    paths.append(save_front_figure(result, folder / "front.png"))
+    return paths

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["Evaluation", "StageResult", "ClosingEvaluation", "PlanResult", "SCHEMA_VERSION"]
+__all__ = ["Evaluation", "StageResult", "ClosingEvaluation", "ScenarioClosing", "PlanResult", "SCHEMA_VERSION"]
 
 SCHEMA_VERSION = 1
 
@@ -148,8 +149,89 @@ class ClosingEvaluation:
 
 
 @dataclass(frozen=True)
+class ScenarioClosing:
+    """A gain set flown on the square over a held-out scenario set (:func:`tuners.robust.closing_over_scenarios`).
+
+    Attributes
+    ----------
+    label : str
+        ``'tuned'``, ``'manual'`` or the caller's.
+    gains : tuple of 18 floats
+    scenarios : str
+        The held-out set (``"<name>:n=<n>:seed=<seed>"``).
+    cap_s : float
+        Episode cap, s.
+    completion_rate : float
+        Fraction of scenarios whose square was completed, in [0, 1].
+    completion_times_s : tuple of float
+        Per scenario, s (inf where not completed).
+    median_completion_s, worst_completion_s : float
+        Median and largest completion time over all scenarios, s (a scenario not completed counts
+        as inf: the median is inf when half or more failed, the worst when any failed).
+    quantiles_s : dict
+        ``q10``, ``q25``, ``q50``, ``q75``, ``q90``: sample quantiles (inverted empirical CDF) of
+        the completion times, s.
+    n_crashed : int
+        Scenarios whose episode ended in a crash.
+    worst_scenario : str
+        The scenario of the largest log cost (ln eTxIAE).
+    worst_log_cost : float
+    """
+
+    label: str
+    gains: tuple[float, ...]
+    scenarios: str
+    cap_s: float
+    completion_rate: float
+    completion_times_s: tuple[float, ...]
+    median_completion_s: float
+    worst_completion_s: float
+    quantiles_s: Mapping[str, float]
+    n_crashed: int
+    worst_scenario: str
+    worst_log_cost: float
+
+    @property
+    def n_scenarios(self) -> int:
+        """Scenarios flown."""
+        return len(self.completion_times_s)
+
+    @property
+    def n_completed(self) -> int:
+        """Scenarios whose square was completed."""
+        return sum(math.isfinite(t) for t in self.completion_times_s)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able (inf as the string "inf")."""
+        d = asdict(self)
+        d["completion_times_s"] = [_num(v) for v in self.completion_times_s]
+        for k in ("median_completion_s", "worst_completion_s", "worst_log_cost"):
+            d[k] = _num(d[k])
+        d["quantiles_s"] = {k: _num(v) for k, v in self.quantiles_s.items()}
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> ScenarioClosing:
+        return cls(
+            **{
+                **d,
+                "gains": tuple(d["gains"]),
+                "completion_times_s": tuple(_unnum(v) for v in d["completion_times_s"]),
+                "median_completion_s": _unnum(d["median_completion_s"]),
+                "worst_completion_s": _unnum(d["worst_completion_s"]),
+                "quantiles_s": {k: _unnum(v) for k, v in d["quantiles_s"].items()},
+                "worst_log_cost": _unnum(d["worst_log_cost"]),
+            }
+        )
+
+
+@dataclass(frozen=True)
 class PlanResult:
-    """Outcome of a whole plan: its stages, the final 18 gains and the closing evaluations."""
+    """Outcome of a whole plan: its stages, the final 18 gains and the closing evaluations.
+
+    ``scenario_closing`` holds the final and the manual gains flown over a held-out scenario set
+    (``run_plan(..., closing_scenarios=...)``), None when that was not asked for.
+    """
 
     plan: str
     optimizer: str
@@ -159,6 +241,7 @@ class PlanResult:
     closing: tuple[ClosingEvaluation, ...]
     wall_time_s: float
     options: dict[str, Any]
+    scenario_closing: tuple[ScenarioClosing, ...] | None = None
 
     @property
     def n_evaluations(self) -> int:
@@ -182,6 +265,13 @@ class PlanResult:
                 return c
         raise KeyError(label)
 
+    def scenario_closing_of(self, label: str) -> ScenarioClosing:
+        """The held-out scenario closing labelled ``label`` (KeyError if absent or not asked for)."""
+        for c in self.scenario_closing or ():
+            if c.label == label:
+                return c
+        raise KeyError(label)
+
     def to_dict(self) -> dict[str, Any]:
         return {
             "schema_version": SCHEMA_VERSION,
@@ -195,6 +285,7 @@ class PlanResult:
             "wall_time_s": self.wall_time_s,
             "final_gains": list(self.final_gains),
             "closing": [c.to_dict() for c in self.closing],
+            "scenario_closing": None if self.scenario_closing is None else [c.to_dict() for c in self.scenario_closing],
             "stages": [s.to_dict() for s in self.stages],
         }
 
@@ -209,6 +300,10 @@ class PlanResult:
             closing=tuple(ClosingEvaluation.from_dict(c) for c in d["closing"]),
             wall_time_s=d["wall_time_s"],
             options=d.get("options", {}),
+            scenario_closing=(
+                None if d.get("scenario_closing") is None
+                else tuple(ScenarioClosing.from_dict(c) for c in d["scenario_closing"])
+            ),
         )
 
     def save(self, path: str | Path) -> Path:

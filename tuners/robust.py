@@ -5,9 +5,10 @@
   so a plan, its TOML and its checkpoint fingerprint hold the whole definition);
 * :func:`square_robust` - the square stage of ``paper-simultaneous`` the same way;
 * :func:`closing_over_scenarios` - final gains flown on the square over a held-out set:
-  the completion rate, the distribution of completion times and the worst case;
-* :func:`env_evaluation` / :func:`run_robust_plan` - a bridge until :class:`tuners.loop.StageContext`
-  evaluates through its environment (see the function).
+  the completion rate, the distribution of completion times and the worst case
+  (:class:`tuners.results.ScenarioClosing`); :func:`check_closing_scenarios` validates the
+  held-out set of ``run_plan(..., closing_scenarios=...)`` and ``uuv-tune --closing-scenarios``;
+* :func:`run_robust_plan` - :func:`tuners.runner.run_plan` of a robust plan.
 
 The training sets are sampled with ``seed`` 0 and the held-out ones with another seed (the
 benchmark uses 1000), so that the held-out scenarios are not the ones tuned on.
@@ -15,15 +16,14 @@ benchmark uses 1000), so that the held-out scenarios are not the ones tuned on.
 
 from __future__ import annotations
 
-import math
-from collections.abc import Mapping
-from dataclasses import asdict, dataclass, replace
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from tuners.paper import SIMULTANEOUS, STAGED
 from tuners.plans import PLANS, Plan, Stage
+from tuners.results import ScenarioClosing
 from uuv_envs.gains import GAIN_LABELS
 from uuv_envs.scenarios import SET_NAMES, ScenarioEvaluator, as_scenario_set, parse_aggregate
 from uuv_envs.tasks import SquareTask
@@ -35,12 +35,18 @@ __all__ = [
     "paper_staged_robust",
     "square_robust",
     "ScenarioClosing",
+    "HELDOUT_N",
+    "HELDOUT_SEED",
+    "check_closing_scenarios",
     "closing_over_scenarios",
     "run_robust_plan",
 ]
 
 ROBUST_STAGED = "paper-staged-robust"
 ROBUST_SQUARE = "paper-simultaneous-robust"
+#: Default size and sampling seed of a held-out set (the training sets use seed 0).
+HELDOUT_N = 200
+HELDOUT_SEED = 1000
 
 
 def _scenario_kwargs(scenarios: str, n: int, seed: int, aggregate: str, owner: str) -> dict[str, Any]:
@@ -94,63 +100,52 @@ def square_robust(
     return _robust(PLANS[SIMULTANEOUS], ROBUST_SQUARE, kw, thresholds)
 
 
-@dataclass(frozen=True)
-class ScenarioClosing:
-    """Final gains flown on the square over a held-out scenario set.
+def check_closing_scenarios(
+    scenarios: object, n: object = None, seed: object = None, owner: str = "run_plan"
+) -> dict[str, Any] | None:
+    """The held-out set ``{"name", "n", "seed"}`` of a closing over scenarios, or None for none.
 
-    Attributes
+    Parameters
     ----------
-    label : str
-    gains : tuple of 18 floats
-    scenarios : str
-        The held-out set (``"<name>:n=<n>:seed=<seed>"``).
-    cap_s : float
-        Episode cap, s.
-    completion_rate : float
-        Fraction of scenarios whose square was completed.
-    completion_times_s : tuple of float
-        Per scenario, s (inf where not completed).
-    median_completion_s, worst_completion_s : float
-        Median and largest completion time over all scenarios, s (a scenario not completed counts
-        as inf: the median is inf when half or more failed, the worst when any failed).
-    quantiles_s : dict
-        ``q10``, ``q25``, ``q50``, ``q75``, ``q90``: sample quantiles (inverted empirical CDF) of
-        the completion times, s.
-    n_crashed : int
-    worst_scenario : str
-        The scenario of the largest log cost (eTxIAE).
-    worst_log_cost : float
+    scenarios : str or None
+        A set name (:data:`uuv_envs.scenarios.SET_NAMES`); None asks for no scenario closing,
+        and then ``n`` and ``seed`` must be None too.
+    n : int, optional
+        Held-out scenarios (default :data:`HELDOUT_N`), >= 1.
+    seed : int, optional
+        Their sampling seed (default :data:`HELDOUT_SEED`), >= 0.
+
+    Raises
+    ------
+    TypeError
+        For a set name that is not a str, or ``n`` / ``seed`` that are not ints.
+    ValueError
+        For an unknown set name (with a "did you mean"), ``n < 1``, a negative seed, or ``n`` /
+        ``seed`` given without ``scenarios``.
     """
-
-    label: str
-    gains: tuple[float, ...]
-    scenarios: str
-    cap_s: float
-    completion_rate: float
-    completion_times_s: tuple[float, ...]
-    median_completion_s: float
-    worst_completion_s: float
-    quantiles_s: Mapping[str, float]
-    n_crashed: int
-    worst_scenario: str
-    worst_log_cost: float
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-able (inf as the string "inf")."""
-        d = asdict(self)
-        num = lambda v: float(v) if math.isfinite(v) else ("inf" if v > 0 else "-inf")  # noqa: E731
-        d["completion_times_s"] = [num(v) for v in self.completion_times_s]
-        for k in ("median_completion_s", "worst_completion_s", "worst_log_cost"):
-            d[k] = num(d[k])
-        d["quantiles_s"] = {k: num(v) for k, v in self.quantiles_s.items()}
-        return d
+    if scenarios is None:
+        given = [k for k, v in (("closing_n", n), ("closing_seed", seed)) if v is not None]
+        if given:
+            raise ValueError(
+                f"The {' and '.join(repr(g) for g in given)} parameter{'s' if len(given) > 1 else ''} of {owner} "
+                f"need{'' if len(given) > 1 else 's'} 'closing_scenarios' (the held-out set to fly, one of "
+                f"{', '.join(map(repr, SET_NAMES))}). Got closing_scenarios=None."
+            )
+        return None
+    if not isinstance(scenarios, str):
+        raise TypeError(f"The 'closing_scenarios' parameter of {owner} must be a set name (str) or None. "
+                        f"Got {scenarios!r} instead.")
+    check_choice(scenarios, "closing_scenarios", owner, SET_NAMES)
+    n = check_int(HELDOUT_N if n is None else n, "closing_n", owner, low=1)
+    seed = check_int(HELDOUT_SEED if seed is None else seed, "closing_seed", owner, low=0)
+    return {"name": scenarios, "n": n, "seed": seed}
 
 
 def closing_over_scenarios(
     gains: object,
     scenarios: object = "all",
-    n: int = 200,
-    seed: int = 1000,
+    n: int = HELDOUT_N,
+    seed: int = HELDOUT_SEED,
     *,
     cap_s: float = 300.0,
     label: str = "tuned",

@@ -1,4 +1,9 @@
-"""Run a whole plan: stages in dependency order (concurrently where allowed), then the closing test."""
+"""Run a whole plan: stages in dependency order (concurrently where allowed), then the closing tests.
+
+The closing tests fly the final and the manual gains on the square: once on the nominal plant
+(the paper's performance table) and, when asked, over a held-out scenario set
+(:func:`tuners.robust.closing_over_scenarios`).
+"""
 
 from __future__ import annotations
 
@@ -18,7 +23,8 @@ from tuners.checkpoint import StageStore, stage_fingerprint
 from tuners.loop import run_stage
 from tuners.optimizer import check_optimizer_name, check_options
 from tuners.plans import Plan, Stage, check_plan, get_plan
-from tuners.results import ClosingEvaluation, PlanResult, StageResult
+from tuners.results import ClosingEvaluation, PlanResult, ScenarioClosing, StageResult
+from tuners.robust import check_closing_scenarios, closing_over_scenarios
 from uuv_envs import MANUAL_GAINS, SquareTask, simulate
 from uuv_envs.gains import loop_slice
 
@@ -153,6 +159,9 @@ def run_plan(
     closing_cap_s: float | None = 300.0,
     checkpoint: str | Path | None = None,
     on_stage: Callable[[StageResult, bool], None] | None = None,
+    closing_scenarios: str | None = None,
+    closing_n: int | None = None,
+    closing_seed: int | None = None,
 ) -> PlanResult:
     """Run every stage of ``plan`` with ``optimizer`` and evaluate the final gains.
 
@@ -184,6 +193,17 @@ def run_plan(
     on_stage : callable, optional
         Called as ``on_stage(result, resumed)`` for every stage when it is done (``resumed``:
         loaded from ``checkpoint``).
+    closing_scenarios : str, optional
+        A scenario set name (:data:`uuv_envs.scenarios.SET_NAMES`, e.g. ``'all'``): the final and
+        the manual gains are also flown on the square over ``closing_n`` scenarios of it, sampled
+        with ``closing_seed``, in one batched call each (:func:`tuners.robust.closing_over_scenarios`),
+        into :attr:`PlanResult.scenario_closing`. None (default): no scenario closing. The cap
+        is ``closing_cap_s`` (300 s when that is None).
+    closing_n : int, optional
+        Held-out scenarios (default 200); only with ``closing_scenarios``.
+    closing_seed : int, optional
+        Their sampling seed (default 1000, not the training seed 0 of the robust plans); only
+        with ``closing_scenarios``.
 
     Returns
     -------
@@ -205,6 +225,7 @@ def run_plan(
         raise ValueError(f"The 'workers' parameter of run_plan must be an int >= 1. Got {workers!r} instead.")
     if closing_cap_s is not None and not (math.isfinite(closing_cap_s) and closing_cap_s > 0):
         raise ValueError(f"The 'closing_cap_s' parameter of run_plan must be a float > 0 or None. Got {closing_cap_s!r} instead.")
+    heldout = check_closing_scenarios(closing_scenarios, closing_n, closing_seed, "run_plan")
     options = dict(options or {})
     check_options(optimizer, options)
     check_plan(plan)
@@ -263,6 +284,13 @@ def run_plan(
             closing_evaluation(final, "tuned", cap_s=closing_cap_s),
             closing_evaluation(np.asarray(MANUAL_GAINS), "manual", cap_s=closing_cap_s),
         )
+    scenario_closing: tuple[ScenarioClosing, ...] | None = None
+    if heldout is not None:
+        cap = 300.0 if closing_cap_s is None else closing_cap_s
+        scenario_closing = tuple(
+            closing_over_scenarios(g, heldout["name"], heldout["n"], heldout["seed"], cap_s=cap, label=label)
+            for g, label in ((final, "tuned"), (np.asarray(MANUAL_GAINS), "manual"))
+        )
     return PlanResult(
         plan=plan.name,
         optimizer=optimizer,
@@ -272,4 +300,5 @@ def run_plan(
         closing=closing,
         wall_time_s=time.perf_counter() - t0,
         options=options,
+        scenario_closing=scenario_closing,
     )
