@@ -4,6 +4,9 @@
 --out results/`` runs the grid (finished runs are skipped on a rerun), then writes
 ``results/summary.md``, CSV files and figures. ``uuv-bench report results/`` regenerates the
 report from the records alone. ``--quick`` runs small budgets and 2 seeds.
+``uuv-bench robustness --seeds 10 --optimizers tpe,cmaes --out results/`` runs the robustness
+table (:mod:`benchmarks.robustness`) into ``results/robustness/`` (resumably) and, when
+``results/records/`` exists, rewrites the report, whose "Robustness" section shows it.
 
 Exit status: 0 when every run of the grid has a successful record, 1 when any run failed
 (their tracebacks are in the ``traceback`` field of their record files), 2 for bad input,
@@ -37,7 +40,9 @@ def _defaults() -> tuple[str, str]:
 
 def _parse_run(argv: Sequence[str]) -> argparse.Namespace:
     opts, plans = _defaults()
-    p = argparse.ArgumentParser(prog="uuv-bench", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="uuv-bench", description=__doc__.splitlines()[0],
+                                epilog="subcommands: 'uuv-bench report FOLDER' (the report from the records), "
+                                "'uuv-bench robustness --help' (the robustness table)")
     p.add_argument("--optimizers", default="default",
                    help=f"comma-separated names the tuners registry accepts (e.g. tpe, optuna:GPSampler, "
                    f"nevergrad:OnePlusOne, scipy:<method>), 'module:attribute' of a user factory, or the groups "
@@ -302,11 +307,54 @@ def _report(argv: Sequence[str]) -> int:
     return 0
 
 
+def _robustness(argv: Sequence[str]) -> int:
+    from benchmarks import robustness
+    from benchmarks.report import ROBUSTNESS_FOLDER, build_report
+
+    p = argparse.ArgumentParser(
+        prog="uuv-bench robustness",
+        description="The robustness table: paper-staged against paper-staged-robust, each final gain set (and the "
+        "manual gains) flown over the same held-out scenarios. Finished runs are stored and reused.")
+    robustness.add_arguments(p, out_default=Path("results"),
+                             out_help=f"the benchmark folder (default results/); the table goes into "
+                             f"<out>/{ROBUSTNESS_FOLDER}/")
+    args = p.parse_args(argv)
+    folder = args.out / ROBUSTNESS_FOLDER
+    kw = robustness.run_kwargs(args, folder)
+    try:
+        robustness.check_arguments(**{k: v for k, v in kw.items() if k not in ("out", "progress")})
+    except (TypeError, ValueError) as exc:
+        p.error(robustness.flag_error(exc))
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        p.error(f"--out {str(args.out)!r} is not a writable folder: {exc.strerror or exc}.")
+    try:
+        with _interruptible():
+            robustness.run(**kw)
+    except Interrupted as exc:
+        signame = exc.args[0] if exc.args else "a signal"
+        done = len(list((folder / "runs").glob("*.json")))
+        print(f"\nuuv-bench robustness: interrupted by {signame}; {done} finished gain set(s) are stored in "
+              f"{folder / 'runs'}/, runs in flight were discarded. Resume with:\n  uuv-bench robustness "
+              f"{shlex.join(list(argv))}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    print((folder / "robustness.md").read_text())
+    if (args.out / "records").is_dir():
+        print(f"report: {build_report(args.out)}")
+    else:
+        print(f"wrote {folder}/robustness.csv, .json and .md; `uuv-bench report {args.out}` shows it once the "
+              "folder holds benchmark records.")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         if argv and argv[0] == "report":
             return _report(argv[1:])
+        if argv and argv[0] == "robustness":
+            return _robustness(argv[1:])
         return _run(argv)
     except KeyboardInterrupt:  # before the grid started (checks, imports) or in `report`: nothing half-done
         print("\nuuv-bench: interrupted; nothing was left half-written.", file=sys.stderr)

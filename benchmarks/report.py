@@ -21,12 +21,15 @@ from benchmarks import tables as T
 from benchmarks.figures import curves_figure, ecdf_figure, profiles_figure, winrate_figure
 from benchmarks.grid import DEFAULT_OPTIMIZERS
 from benchmarks.profiles import TAUS
+from benchmarks.provenance import is_stale, provenance
 from benchmarks.runs import Run, load_runs, plans_of
 from benchmarks.stats import N_BOOT
 from benchmarks.store import RecordStore
 from tuners.paper import SIMULINK_S_PER_EVAL, SIMULTANEOUS, STAGED
+from tuners.results import ClosingEvaluation
 
-__all__ = ["build_report", "CSV_FILES"]
+__all__ = ["build_report", "CSV_FILES", "model_based_closing", "load_robustness", "robustness_command",
+           "ROBUSTNESS_FOLDER", "MODEL_BASED_FILE"]
 
 #: The CSV files build_report writes (beside summary.md).
 CSV_FILES = (
@@ -82,9 +85,113 @@ CAN_AND_CANNOT = """\
 
 
 def _table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
-    lines = ["| " + " | ".join(str(h) for h in header) + " |", "|" + "|".join("---" for _ in header) + "|"]
-    lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
-    return "\n".join(lines)
+    return T.markdown_table(header, list(rows))
+
+
+#: Where ``uuv-bench robustness --out ROOT`` writes its table, inside ROOT.
+ROBUSTNESS_FOLDER = "robustness"
+#: The model-based closing evaluation, cached beside the records (recomputed for other source code).
+MODEL_BASED_FILE = "model_based.json"
+
+
+#: (source hash, cap) -> the model-based closing, once per process (the design takes seconds).
+_MODEL_BASED: dict[tuple[str, float], ClosingEvaluation] = {}
+
+
+def model_based_closing(root: Path, cap_s: float = 300.0) -> tuple[ClosingEvaluation | None, str]:
+    """The model-based gains (:func:`tuners.backends.model_based.design_gains`, zero evaluations) flown on the square.
+
+    The same closing evaluation as the manual gains' (:func:`tuners.runner.closing_evaluation`,
+    ``cap_s`` cap). Cached in ``root/model_based.json`` with the provenance of the code that made
+    it and recomputed when the source differs. Returns ``(closing, note)``: ``closing`` is None
+    when the design cannot be made here (the ``analysis`` extra missing), and ``note`` says why.
+    """
+    import json
+
+    path = root / MODEL_BASED_FILE
+    current = provenance()
+    try:
+        cached = json.loads(path.read_text())
+        if not is_stale(cached, current) and cached.get("cap_s") == cap_s:
+            return ClosingEvaluation.from_dict(cached["closing"]), ""
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    key = (current["source_hash"], float(cap_s))
+    c = _MODEL_BASED.get(key)
+    if c is None:
+        try:
+            from tuners.backends.model_based import design_gains
+
+            gains, _ = design_gains()
+        except ImportError as exc:
+            return None, f"the model-based row needs the 'analysis' extra ({exc})."
+        from tuners.runner import closing_evaluation
+
+        c = _MODEL_BASED[key] = closing_evaluation(np.asarray(gains, dtype=float), "model-based", cap_s=cap_s)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps({"provenance": current, "cap_s": cap_s, "closing": c.to_dict()}, indent=1))
+    tmp.replace(path)
+    return c, ""
+
+
+def load_robustness(root: Path) -> dict[str, Any] | None:
+    """``root/robustness/robustness.json`` (:mod:`benchmarks.robustness`), or None when absent or unreadable."""
+    import json
+
+    try:
+        data = json.loads((root / ROBUSTNESS_FOLDER / "robustness.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) and isinstance(data.get("rows"), list) else None
+
+
+def robustness_command(data: dict[str, Any] | None, root: Path) -> str:
+    """The ``uuv-bench robustness`` command that makes (or remakes) the table in ``root``."""
+    if data is None:
+        return f"uuv-bench robustness --seeds 10 --optimizers tpe,cmaes --out {shlex.quote(str(root))}"
+    tuned = [r for r in data["rows"] if r.get("plan") != "manual"]
+    opts = list(dict.fromkeys(str(r["optimizer"]) for r in tuned)) or ["tpe", "cmaes"]
+    seeds = max((int(r["seed"]) for r in tuned), default=9) + 1
+    argv = ["--seeds", str(seeds), "--optimizers", ",".join(opts)]
+    h, t = data.get("heldout", {}), data.get("train", {})
+    defaults = (("--budget-scale", data.get("budget_scale"), 1.0), ("--scenarios", h.get("name"), "all"),
+                ("--aggregate", t.get("aggregate"), "cvar:0.9"), ("--train-n", t.get("n"), 16),
+                ("--heldout-n", h.get("n"), 200), ("--heldout-seed", h.get("seed"), 1000))
+    for flag, value, default in defaults:
+        if value is not None and value != default:
+            argv += [flag, f"{value:g}" if isinstance(value, float) else str(value)]
+    return "uuv-bench robustness " + shlex.join([*argv, "--out", str(root)])
+
+
+def _robustness_section(root: Path) -> list[str]:
+    from benchmarks.robustness import setup_text
+
+    data = load_robustness(root)
+    head = ["## Robustness: nominal-tuned against robust-tuned gains on held-out scenarios", ""]
+    if data is None:
+        return head + [
+            f"No robustness table in this folder yet. `{robustness_command(None, root)}` makes it (paper-staged "
+            "against paper-staged-robust, each final gain set flown over the same 200 held-out scenarios; about "
+            f"20-30 min on 2 cores), and the next `uuv-bench report {shlex.quote(str(root))}` shows it here.", ""]
+    rows = data["rows"]
+    hashes = Counter((r.get("provenance") or {}).get("source_hash") or r.get("source_hash") for r in rows)
+    made = "; ".join(f"{n} row(s) by {'no recorded source' if h is None else f'source `{h[:16]}`'}"
+                     for h, n in hashes.most_common())
+    lib = (data.get("provenance") or {}).get("libraries") or {}
+    return head + [
+        setup_text(data.get("heldout", {}), data.get("train", {}), float(data.get("budget_scale", 1.0))),
+        f"From `{ROBUSTNESS_FOLDER}/robustness.json` ({made}"
+        + (f"; {', '.join(f'{k} {v}' for k, v in lib.items())}" if lib else "")
+        + f"); per gain set in `{ROBUSTNESS_FOLDER}/robustness.csv`. Remake with `{robustness_command(data, root)}`.",
+        "",
+        _table(*T.robustness_table(rows)),
+        "",
+        "The pooled Wilson interval counts every flight as an independent trial; the runs share the held-out "
+        "scenarios and a run's flights share its gains, so it describes these runs and is narrower than the "
+        "run-to-run spread. The bootstrap interval over the seeds (independent runs) is the one for a new run. "
+        "Completion times are inf where a scenario was not completed within the cap.",
+        "",
+    ]
 
 
 def _write_csv(path: Path, header: Sequence[str], rows: Iterable[Sequence[Any]]) -> None:
@@ -181,7 +288,8 @@ def build_report(root: str | Path) -> Path:
     damaged = sorted(p.name for p in damaged_dir.iterdir()) if damaged_dir.is_dir() else []
     figs: list[str] = []
 
-    perf = T.performance_table(runs)
+    designed, designed_note = model_based_closing(root)
+    perf = T.performance_table(runs, designed=[designed] if designed is not None else [])
     cost = T.cost_table(runs)
     scores = T.score_table(runs)
     targets = T.target_table(runs)
@@ -252,8 +360,13 @@ def build_report(root: str | Path) -> Path:
         CAN_AND_CANNOT.format(n_boot=N_BOOT, budgets=_budgets(runs)),
         "## Performance comparison (closing square evaluation, 300 s cap)",
         "",
+        "The `model-based` row flies the gains of `tuners.backends.model_based.design_gains()` (loop shaping on "
+        "the linearised plant, zero tuning evaluations) with the same closing evaluation as the manual gains."
+        + (f" Left out here: {designed_note}" if designed_note else ""),
+        "",
         _table(*perf),
         "",
+        *_robustness_section(root),
         "## Computational cost",
         "",
         "Wall time is ours on this machine, split into simulation and optimizer overhead; "

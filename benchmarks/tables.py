@@ -26,6 +26,7 @@ from benchmarks.stats import (
     wilson_interval,
 )
 from tuners.paper import MATLAB_HITS, REPORTED, SIMULTANEOUS, STAGED
+from tuners.results import ClosingEvaluation
 
 __all__ = [
     "Table",
@@ -40,6 +41,8 @@ __all__ = [
     "profile_problems",
     "profile_tables",
     "plan_comparison_table",
+    "robustness_table",
+    "markdown_table",
     "ANYTIME_COUNTS",
     "PROFILE_ALPHAS",
     "PROFILE_RATIOS",
@@ -59,6 +62,13 @@ _GROUPS = {"attitude": (STAGED, ("roll", "pitch", "yaw")), "position": (STAGED, 
 
 
 # ---------------------------------------------------------------------------------- formatting
+def markdown_table(header: Sequence[Any], rows: Sequence[Sequence[Any]]) -> str:
+    """A GitHub-flavoured markdown table."""
+    lines = ["| " + " | ".join(str(h) for h in header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
 def _ms(values: Sequence[float], fmt: str = "{:.4g}") -> str:
     """'mean (std)' with the sample std, '-' when empty."""
     v = [x for x in values if math.isfinite(x)]
@@ -87,8 +97,12 @@ def _rate(k: int, n: int) -> str:
 
 
 # ---------------------------------------------------------------------------------- the paper's tables
-def performance_table(runs: list[Run]) -> Table:
-    """The paper's Performance Comparison: closing eTxIAE and completion time per optimiser."""
+def performance_table(runs: list[Run], designed: Sequence[ClosingEvaluation] = ()) -> Table:
+    """The paper's Performance Comparison: closing eTxIAE and completion time per optimiser.
+
+    ``designed`` are gain sets made without tuning evaluations (the model-based design), each
+    a row ``<label> | designed | 1 | ...`` after the manual gains.
+    """
     header = ["optimizer", "gains", "runs", "eTxIAE mean (std)", "ln eTxIAE median", "completion [s] mean (std)",
               "not completing", "paper eTxIAE", "paper completion [s]"]
     rows: list[list[Any]] = []
@@ -97,6 +111,9 @@ def performance_table(runs: list[Run]) -> Table:
         m = manual[0]
         rows.append(["-", "manual", 1, f"{m.cost:.4g}", f"{m.log_cost:.2f}", f"{m.completion_time_s:.2f}",
                      0 if m.completed else 1, f"{REPORTED['manual']['etxiae']:.4g}", REPORTED["manual"]["completion_s"]])
+    for c in designed:
+        rows.append([c.label, "designed", 1, f"{c.cost:.4g}", f"{c.log_cost:.2f}",
+                     f"{c.completion_time_s:.2f}" if c.completed else "-", 0 if c.completed else 1, "-", "-"])
     for opt in optimizers_of(runs):
         for plan in plans_of(runs):
             sel = [r.tuned for r in runs if r.optimizer == opt and r.plan == plan and r.tuned is not None]
@@ -355,3 +372,48 @@ def plan_comparison_table(runs: list[Run]) -> Table:
             f"{np.median([r.wall for r in a_runs]):.1f} / {np.median([r.wall for r in b_runs]):.1f}",
         ])
     return header, rows
+
+
+# ---------------------------------------------------------------------------------- robustness
+def _seconds(v: float) -> str:
+    return f"{v:.1f}" if math.isfinite(v) else "inf"
+
+
+def robustness_table(rows: Sequence[dict[str, Any]]) -> Table:
+    """Held-out completion per (plan, optimiser) from :mod:`benchmarks.robustness` rows (one per gain set).
+
+    Columns: the mean of the runs' completion rates with its range; the pooled completions
+    (completed flights over all runs and scenarios) with a Wilson 95 % interval, which treats
+    every flight as an independent trial: the runs share the held-out scenarios and each run's
+    flights share its gains, so it is narrower than the run-to-run spread and speaks for these
+    runs, not for a new one; the seeded percentile bootstrap 95 % interval of the mean rate over
+    the seeds (runs are independent), which does; the median over runs of each run's median
+    completion time; the worst completion time of any run (inf: some scenario not completed);
+    the crashes over all flights; the median nominal completion time.
+    """
+    header = ["plan", "optimizer", "runs", "held-out completion rate, mean [min, max]",
+              "pooled completions [Wilson 95 %]", "mean rate, bootstrap 95 % over seeds",
+              "median completion [s], median of runs", "worst completion [s], worst run", "crashed flights",
+              "nominal completion [s], median"]
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault((str(r["plan"]), str(r["optimizer"])), []).append(r)
+    out = []
+    for (plan, opt), rs in groups.items():
+        rate = np.array([float(r["completion_rate"]) for r in rs])
+        n = [int(r.get("n_scenarios", 0)) for r in rs]
+        k = [int(r["n_completed"]) if "n_completed" in r else round(float(r["completion_rate"]) * m)
+             for r, m in zip(rs, n)]
+        pooled = "-"
+        if sum(n) > 0:
+            lo, hi = wilson_interval(sum(k), sum(n))
+            pooled = f"{sum(k)}/{sum(n)} = {sum(k) / sum(n):.3f} [{lo:.3f}, {hi:.3f}]"
+        boot = (_ci(*bootstrap_interval(rate, lambda s: np.mean(s, axis=1)), "{:.3f}") if len(rs) > 1 else "-")
+        med = np.array([float(r["median_completion_s"]) for r in rs])
+        worst = np.array([float(r["worst_completion_s"]) for r in rs])
+        nom = np.array([float(r["nominal_completion_s"]) for r in rs])
+        crashed = sum(int(r.get("n_crashed", 0)) for r in rs)
+        out.append([plan, opt, len(rs), f"{rate.mean():.3f} [{rate.min():.3f}, {rate.max():.3f}]", pooled, boot,
+                    _seconds(float(np.median(med))), _seconds(float(worst.max())), crashed,
+                    _seconds(float(np.median(nom)))])
+    return header, out

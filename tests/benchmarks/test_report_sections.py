@@ -1,0 +1,116 @@
+"""The report's robustness section (from a small fixture table) and its model-based row (issues 8 and 9)."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import pytest
+
+from benchmarks import report as R
+from benchmarks.report import build_report
+from benchmarks.robustness import write_outputs
+from benchmarks.store import RecordStore
+from tests.benchmarks.handmade import records
+
+HELDOUT = {"name": "all", "n": 200, "seed": 1000}
+TRAIN = {"name": "all", "n": 16, "seed": 0, "aggregate": "cvar:0.9"}
+
+
+def _row(plan, optimizer, seed, k, median, worst, nominal, crashed=0):
+    return {"plan": plan, "optimizer": optimizer, "seed": seed, "completion_rate": k / 200, "n_completed": k,
+            "n_scenarios": 200, "median_completion_s": median, "worst_completion_s": worst, "q90_completion_s": worst,
+            "n_crashed": crashed, "nominal_completion_s": nominal, "evaluations": 900, "tuning_wall_s": 1.0,
+            "source_hash": "ab" * 32, "gains": " ".join(["0"] * 18), "provenance": {"source_hash": "ab" * 32}}
+
+
+#: manual: 16/200; nominal-tuned tpe: 150 and 170 of 200; robust-tuned tpe: 180 and 190 of 200.
+FIXTURE = [
+    _row("manual", "-", "-", 16, "inf", "inf", 159.0),
+    _row("paper-staged", "tpe", 0, 150, 50.0, "inf", 45.0, crashed=2),
+    _row("paper-staged", "tpe", 1, 170, 60.0, 200.0, 47.0),
+    _row("paper-staged-robust", "tpe", 0, 180, 62.0, "inf", 61.0),
+    _row("paper-staged-robust", "tpe", 1, 190, 64.0, "inf", 63.0, crashed=1),
+]
+
+
+def _wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """Wilson (1927) score interval, written out from the formula."""
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return centre - half, centre + half
+
+
+@pytest.fixture
+def folder(tmp_path):
+    store = RecordStore(tmp_path)
+    for rec in records():
+        store.write(rec)
+    return tmp_path
+
+
+def _section(summary: str, title: str) -> str:
+    return summary.split(f"## {title}", 1)[1].split("\n## ", 1)[0]
+
+
+def test_the_robustness_section_shows_the_fixture_table(folder):
+    (folder / "robustness").mkdir()
+    write_outputs(folder / "robustness", FIXTURE, heldout=HELDOUT, train=TRAIN, budget_scale=1.0)
+    section = _section(build_report(folder).read_text(), "Robustness")
+    assert "Held-out set: 200 scenarios of 'all' (seed 1000)" in section and "5 row(s) by source `abababab" in section
+    lines = {ln.split(" | ")[0].strip("| "): ln for ln in section.splitlines() if ln.startswith("| paper") or
+             ln.startswith("| manual")}
+    lo, hi = _wilson(320, 400)
+    assert f"| paper-staged | tpe | 2 | 0.800 [0.750, 0.850] | 320/400 = 0.800 [{lo:.3f}, {hi:.3f}] |" in lines["paper-staged"]
+    lo, hi = _wilson(370, 400)
+    assert f"| 0.925 [0.900, 0.950] | 370/400 = 0.925 [{lo:.3f}, {hi:.3f}] |" in lines["paper-staged-robust"]
+    # median of the runs' medians, the worst run's worst, crashes summed, median nominal time
+    assert lines["paper-staged"].endswith("| 55.0 | inf | 2 | 46.0 |")
+    assert lines["paper-staged-robust"].endswith("| 63.0 | inf | 1 | 62.0 |")
+    assert lines["manual"].startswith("| manual | - | 1 | 0.080 [0.080, 0.080] | 16/200 = 0.080")
+    assert "uuv-bench robustness --seeds 2 --optimizers tpe --out" in section
+
+
+def test_without_a_robustness_table_the_report_says_how_to_make_it(folder):
+    section = _section(build_report(folder).read_text(), "Robustness")
+    assert f"uuv-bench robustness --seeds 10 --optimizers tpe,cmaes --out {folder}" in section
+    assert "No robustness table" in section
+
+
+def test_the_performance_table_has_a_model_based_row_beside_the_manual_gains(folder, monkeypatch):
+    build_report(folder)
+    with (folder / "performance.csv").open() as fh:
+        rows = list(csv.reader(fh))
+    assert [r[:3] for r in rows[1:3]] == [["-", "manual", "1"], ["model-based", "designed", "1"]]
+    mb = rows[2]
+    assert mb[6] in ("0", "1") and (mb[5] == "-") == (mb[6] == "1")  # a completion time only if it completes
+    from tuners.backends.model_based import design_gains
+    from uuv_envs import SquareTask, simulate
+
+    gains, _ = design_gains()
+    ep = simulate(gains, SquareTask(max_duration_s=300.0))  # the closing flight, flown here independently
+    assert float(mb[4]) == pytest.approx(ep.log_cost, abs=0.005)
+    assert "| model-based | designed | 1 |" in (folder / "summary.md").read_text()
+
+    # cached beside the records: a second report does not design again
+    import tuners.backends.model_based as mbmod
+
+    R._MODEL_BASED.clear()
+    monkeypatch.setattr(mbmod, "design_gains", lambda *a, **k: (_ for _ in ()).throw(AssertionError("designed again")))
+    build_report(folder)
+    with (folder / "performance.csv").open() as fh:
+        assert list(csv.reader(fh))[2] == mb
+
+
+def test_without_the_analysis_extra_the_model_based_row_is_left_out_with_a_note(folder, monkeypatch):
+    import tuners.backends.model_based as mbmod
+
+    def missing(*args, **kwargs):
+        raise ImportError("No module named 'control'")
+
+    R._MODEL_BASED.clear()
+    monkeypatch.setattr(mbmod, "design_gains", missing)
+    summary = build_report(folder).read_text()
+    assert "| model-based |" not in summary
+    assert "Left out here: the model-based row needs the 'analysis' extra (No module named 'control')" in summary
