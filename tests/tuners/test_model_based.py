@@ -113,3 +113,42 @@ def test_options_are_validated():
         tuners.check_options("model-based", {"phase_margin_deg": "60"})
     with pytest.raises((TypeError, ValueError)):
         tuners.check_options("model-based", {"phase_margn_deg": 60.0})
+
+
+def test_yaw_crossover_lies_above_twice_the_munk_pole():
+    """The current's Munk moment makes the yaw channel (roll and pitch closed) open-loop unstable; a
+    loop that must hold it crosses over above twice the pole (w_c > 2 p), not far below it."""
+    from uuv_envs.analysis import pid_controller
+
+    full, designs = design_gains()
+    before = np.zeros(18)
+    before[9:15] = full[9:15]  # roll, pitch: closed before yaw
+    channel = control.feedback(linearization().system, pid_controller(before))[5, 5]
+    pole = float(np.max(np.linalg.eigvals(np.asarray(channel.A)).real))
+    assert pole > 1.0  # the SPEC's plant: the 0.7 m/s body current's sway-yaw mode
+    assert designs["yaw"].crossover >= 2.0 * pole
+    loop = channel * _pid(full[15:18])
+    w = np.logspace(-2, 2, 4000)
+    _, pm, _, wc = control.margin(control.frd(loop, w))
+    assert pm >= 30.0  # the floor of the margin ladder
+    cl = control.feedback(loop, 1)
+    # no unstable mode left (the neutral ones at 0 are the positions' integrators, loops still open)
+    assert np.max(np.linalg.eigvals(np.asarray(cl.A)).real) < 1e-6
+
+
+def test_model_based_gains_complete_the_square():
+    """Issue 8: the model-based gains must at least complete the square at the 300 s cap."""
+    from uuv_envs import SquareTask, simulate
+
+    full, _ = design_gains()
+    ep = simulate(full, SquareTask(max_duration_s=300.0))
+    assert ep.completed
+    assert ep.completion_time_s < 300.0
+
+
+def test_new_options_are_validated():
+    tuners.register_optimizer("model-based", "tuners.backends.model_based:ModelBased", overwrite=True)
+    with pytest.raises(ValueError, match="phase_margin_floor_deg"):
+        tuners.check_options("model-based", {"phase_margin_floor_deg": 70.0})
+    with pytest.raises(ValueError, match="unstable_pole_factor"):
+        tuners.check_options("model-based", {"unstable_pole_factor": -1.0})

@@ -10,8 +10,8 @@ with the plant's derivative filter rate ``N`` (100 1/s), solved exactly so that 
 has unit magnitude and a phase of ``-180 + phase_margin_deg``: two real equations in three
 non-negative gains, closed by the classical split ``ki = kp w_c / integral_ratio`` (the integral
 corner a fixed ratio below the crossover) where it is feasible, else the nearest feasible ``kd``
-(an integral-dominant design on the lightly damped attitude channels below their resonance). The crossover is
-the highest on a log grid (up to ``max_crossover``) for which:
+(an integral-dominant design on the lightly damped attitude channels below their resonance). The crossovers
+lie on a log grid (up to ``max_crossover``); a design at one of them is feasible if:
 
 * ``kp, ki, kd >= 0``;
 * the loop measured on its frequency response crosses 1 at ``w_c`` with the target phase margin
@@ -22,6 +22,17 @@ the highest on a log grid (up to ``max_crossover``) for which:
   headroom at the trim along that loop's allocation column. (The derivative kick ``N kd step`` of
   the original's derivative on the error saturates the thrusters for a few milliseconds for any
   ``kd > 0``, as it does for the manual gains; it is not constrained.)
+* if the channel is open-loop unstable, the crossover is at least ``unstable_pole_factor`` (2)
+  times its fastest unstable pole: the classical limitation ``w_c > 2 |p|`` for a real
+  right-half-plane pole ``p`` (the dual of ``w_c < z / 2`` for a RHP zero; Zhou and Doyle,
+  *Essentials of Robust Control*, loop-shaping guidelines). A pole counts as the channel's own if
+  its modal term carries at least :data:`MODAL_WEIGHT` (1 %) of the channel's response at its
+  frequency; a mode another loop owns and this one sees only through a weak coupling is neither
+  its to stabilise nor a bound on its crossover (the SISO stability check uses the same rule).
+
+If no crossover meets these with the 60 deg target, the target is lowered in steps of 5 deg down
+to ``phase_margin_floor_deg`` (30) and the first that can be met is kept (MATLAB's ``pidtune``
+likewise returns the margin it can reach when the target cannot be met).
 
 Among the feasible designs (one per crossover on the grid, the integral corner ``ki / kp`` at or
 below the crossover; if none keeps it there, the search is repeated without that limit) the one
@@ -29,6 +40,18 @@ with the smallest predicted IAE of the paper's step is chosen - the SISO loop si
 command saturated at the available force (:func:`_predicted_iae`), which is how the thruster
 limits enter: with the original's derivative on the error, the highest-crossover designs rely on
 the derivative kick (a PID zero cancelling a slow pole) and are slow once it saturates.
+
+Finding (VITA-1), why the square failed before the unstable-pole bound: the 0.7 m/s body current
+makes the sway-yaw pair unstable (the Munk moment, a real mode at +1.79 1/s, 43 % of the yaw
+channel's response at 1.79 rad/s, 42 % of the sway channel's, 0.016 % of roll's). With the yaw
+loop closed before sway, yaw has to stabilise it; without the bound the search settled for a
+0.21 rad/s crossover (60 deg, other crossings 17 deg) whose integral corner ``ki / kp`` = 0.041
+1/s left a closed-loop mode of about 24 s: in the square every leg's yaw transient (up to 33 deg
+on the lower legs) decayed with it, and the mixed m + deg distance to waypoint 7 stayed above the
+0.2 switching radius until the 300 s cap (waypoints reached at 18.6, 37.3, 56.0, 74.8, 158.1 and
+241.3 s, nothing saturated). 60 deg cannot be met above 2 x 1.79 rad/s (the unstable pole, the
+thruster lag and the delay put the channel's phase at -204 deg at 3 rad/s); the design settles
+for 40 deg at 3.7 rad/s, a loop fast enough to hold the Munk mode, and completes the square.
 
 Finding (VITA-1): the roll and pitch channels are a lightly damped hydrostatic resonance (7.1 and
 7.7 rad/s, damping ratio 0.01) behind the 0.175 s thruster lag. A PID cannot
@@ -47,7 +70,7 @@ from __future__ import annotations
 import functools
 import math
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -80,6 +103,9 @@ class LoopDesign:
         attitude resonance can cross 1 again above the design crossover).
     n_crossings : int
         Number of gain crossovers.
+    unstable_pole : float
+        Modulus of the channel's fastest unstable pole, 1/s (0 if the channel has none); the
+        crossover is at least ``unstable_pole_factor`` times above it.
     """
 
     loop: str
@@ -89,6 +115,7 @@ class LoopDesign:
     kick: float
     worst_margin: float = math.nan
     n_crossings: int = 1
+    unstable_pole: float = 0.0
 
 
 def _available(plant: PlantConfig, thrust: np.ndarray, i: int) -> float:
@@ -111,15 +138,18 @@ def _has_visible_unstable_mode(sys, tol: float = 1e-7) -> bool:
 
 
 def _has_visible_unstable_mode_abc(a: np.ndarray, b: np.ndarray, c: np.ndarray, tol: float = 1e-7) -> bool:
-    """True if ``sys`` has a mode with Re >= 0 that its input reaches and its output sees (PBH test).
+    """True if the SISO system has an unstable mode of its own (:func:`_visible_unstable_poles`)
+    or a neutral one (|Re| <= 1e-6) that its input reaches and its output sees (PBH test).
 
     The SISO channel carries the states of the whole vehicle; modes of other channels that this
-    loop neither excites nor observes (the other positions' integrators, for instance) are not
-    its to stabilise.
+    loop neither excites nor observes (the other positions' integrators, for instance), or sees
+    only through a weak coupling, are not its to stabilise.
     """
+    if _visible_unstable_poles(a, b, c):
+        return True
     lam, right = np.linalg.eig(a)
     left = np.linalg.inv(right)  # rows: left eigenvectors scaled so that left @ right = I
-    for k in np.flatnonzero(lam.real >= -1e-9):
+    for k in np.flatnonzero((lam.real >= -1e-9) & (lam.real <= 1e-6)):
         v = right[:, k]
         w = left[k]
         seen = np.linalg.norm(c @ v) > tol * np.linalg.norm(v) * max(np.linalg.norm(c), 1.0)
@@ -189,33 +219,80 @@ def design_loop(
     integral_ratio: float = 5.0,
     max_crossover: float = 50.0,
     min_margin_deg: float = 15.0,
+    phase_margin_floor_deg: float = 30.0,
+    unstable_pole_factor: float = 2.0,
 ) -> LoopDesign:
     """Shape one SISO channel (a ``control`` system from the loop's command to its output).
+
+    The target phase margin is ``phase_margin_deg``; if no crossover meets the constraints with
+    it, the target is lowered in steps of 5 deg down to ``phase_margin_floor_deg`` and the first
+    that can be met is kept (:attr:`LoopDesign.phase_margin` says which). If the channel has
+    unstable modes that its input reaches and its output sees, the crossover must lie at least
+    ``unstable_pole_factor`` times above the fastest of them (see the module docstring).
 
     Raises
     ------
     ValueError
-        If no crossover on the grid meets the constraints.
+        If no crossover on the grid meets the constraints at any target down to the floor.
     """
-    for corner_limit in (True, False):
-        best = _search(
-            channel,
-            loop,
-            float(filter_rate),
-            available,
-            step,
-            phase_margin_deg,
-            integral_ratio,
-            max_crossover,
-            min_margin_deg,
-            corner_limit,
-        )
-        if best is not None:
-            return best
+    g_abcd = _abcd(channel)
+    poles = _visible_unstable_poles(*g_abcd[:3])
+    pole = max((abs(p) for p in poles), default=0.0)
+    min_crossover = unstable_pole_factor * pole
+    targets = [phase_margin_deg]
+    while targets[-1] - 5.0 >= phase_margin_floor_deg - 1e-9:
+        targets.append(targets[-1] - 5.0)
+    for target in targets:
+        for corner_limit in (True, False):
+            best = _search(
+                channel,
+                loop,
+                float(filter_rate),
+                available,
+                step,
+                target,
+                integral_ratio,
+                max_crossover,
+                min_margin_deg,
+                corner_limit,
+                min_crossover=min_crossover,
+            )
+            if best is not None:
+                return replace(best, unstable_pole=pole)
     raise ValueError(
-        f"No PID for the {loop!r} loop reaches a {phase_margin_deg:g} deg phase margin within the thruster "
-        f"limits at crossovers up to {max_crossover:g} rad/s."
+        f"No PID for the {loop!r} loop reaches a phase margin of {phase_margin_floor_deg:g} deg or more within "
+        f"the thruster limits at crossovers from {min_crossover:.3g} up to {max_crossover:g} rad/s."
     )
+
+
+def _abcd(channel) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    return (np.asarray(channel.A), np.asarray(channel.B), np.asarray(channel.C), float(np.asarray(channel.D).item()))
+
+
+def _visible_unstable_poles(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> list[complex]:
+    """The channel's own unstable poles: eigenvalues with Re > 1e-6 1/s whose modal term
+    ``(c v)(w b) / (s - lambda)`` carries at least :data:`MODAL_WEIGHT` of the channel's response
+    at ``|s| = |lambda|`` (the integrators at 0 are not counted).
+
+    A mode of another channel that this one reaches and sees only through a weak coupling (the
+    sway-yaw Munk mode in roll: 1.6e-4 of the roll response) is not this loop's to stabilise: a
+    SISO loop cannot move it, and the loop that owns it will.
+    """
+    return [lam for lam, weight in _modal_weights(a, b, c) if lam.real > 1e-6 and weight >= MODAL_WEIGHT]
+
+
+def _modal_weights(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> list[tuple[complex, float]]:
+    """``(lambda, |modal term / G|)`` at ``s = j |lambda|`` for every eigenvalue with Re > 1e-6."""
+    lam, right = np.linalg.eig(a)
+    left = np.linalg.inv(right)
+    out = []
+    for k in np.flatnonzero(lam.real > 1e-6):
+        res = complex((c @ right[:, k]).item() * (left[k] @ b).item())
+        w = abs(lam[k])
+        g = complex((c @ np.linalg.solve(1j * w * np.eye(a.shape[0]) - a, b)).item())
+        weight = abs(res / (1j * w - lam[k])) / max(abs(g), 1e-300)
+        out.append((complex(lam[k]), float(weight)))
+    return out
 
 
 def _search(
@@ -230,9 +307,10 @@ def _search(
     min_margin_deg,
     corner_limit,
     select="iae",
+    min_crossover: float = 0.0,
 ) -> LoopDesign | None:
     """The feasible design with the smallest predicted step IAE (or the highest crossover), or None."""
-    g_abcd = (np.asarray(channel.A), np.asarray(channel.B), np.asarray(channel.C), float(np.asarray(channel.D).item()))
+    g_abcd = _abcd(channel)
     target = math.radians(-180.0 + phase_margin_deg)
     grid = np.logspace(-3, 3, 1200)
     g_grid = _freq(*g_abcd, grid)
@@ -242,6 +320,8 @@ def _search(
 
     candidates: list[LoopDesign] = []
     for wc in np.logspace(-2, math.log10(max_crossover), 60):
+        if wc < min_crossover:
+            continue
         g = g_at(wc)
         if g == 0 or not np.isfinite(g):
             continue
@@ -338,6 +418,10 @@ def _linearization(plant: PlantConfig):
     return linearization(plant)
 
 
+#: Smallest share of a channel's response (at the mode's own frequency) that makes an unstable
+#: mode the channel's own (:func:`_visible_unstable_poles`).
+MODAL_WEIGHT = 0.01
+
 #: Loop-closing order of the sequential design: attitude, then positions (the paper's order, and
 #: the one :func:`tuners.propose_plan` finds for VITA-1 with the manual gains).
 ORDER: tuple[str, ...] = ("roll", "pitch", "yaw", "z", "x", "y")
@@ -351,6 +435,8 @@ def _design_all(
     max_crossover: float,
     min_margin: float,
     sequential: bool,
+    phase_margin_floor_deg: float = 30.0,
+    unstable_pole_factor: float = 2.0,
 ) -> dict[str, LoopDesign]:
     import control
 
@@ -377,6 +463,8 @@ def _design_all(
             integral_ratio=integral_ratio,
             max_crossover=max_crossover,
             min_margin_deg=min_margin,
+            phase_margin_floor_deg=phase_margin_floor_deg,
+            unstable_pole_factor=unstable_pole_factor,
         )
         gains[3 * i : 3 * i + 3] = out[loop].gains
     return out
@@ -391,6 +479,8 @@ def design_gains(
     max_crossover: float = 50.0,
     min_margin_deg: float = 15.0,
     sequential: bool = True,
+    phase_margin_floor_deg: float = 30.0,
+    unstable_pole_factor: float = 2.0,
 ) -> tuple[np.ndarray, dict[str, LoopDesign]]:
     """The model-based gains of ``loops`` (kp, ki, kd each, in the given order) and each loop's design.
 
@@ -400,7 +490,15 @@ def design_gains(
     channel); otherwise on the decoupled channel (:meth:`~uuv_envs.analysis.Linearization.channel`).
     """
     plant = PlantConfig() if plant is None else plant
-    args = (float(phase_margin_deg), float(integral_ratio), float(max_crossover), float(min_margin_deg), bool(sequential))
+    args = (
+        float(phase_margin_deg),
+        float(integral_ratio),
+        float(max_crossover),
+        float(min_margin_deg),
+        bool(sequential),
+        float(phase_margin_floor_deg),
+        float(unstable_pole_factor),
+    )
     d = _design_all(plant, *args)
     return np.concatenate([d[loop].gains for loop in loops]), {loop: d[loop] for loop in loops}
 
@@ -424,6 +522,11 @@ class ModelBased:
         Smallest phase margin allowed at any other gain crossover, deg.
     sequential : bool
         Sequential loop closing on the full linear model (default) or decoupled channels.
+    phase_margin_floor_deg : float
+        Lowest phase margin the design settles for when ``phase_margin_deg`` cannot be met, deg.
+    unstable_pole_factor : float
+        The crossover of a loop whose channel is open-loop unstable is at least this many times
+        its fastest unstable pole.
     """
 
     @dataclass(frozen=True, kw_only=True)
@@ -435,6 +538,8 @@ class ModelBased:
         max_crossover: float = 50.0
         min_margin_deg: float = 15.0
         sequential: bool = True
+        phase_margin_floor_deg: float = 30.0
+        unstable_pole_factor: float = 2.0
 
         def __post_init__(self) -> None:
             check_real(self.phase_margin_deg, "phase_margin_deg", "ModelBased", low=0.0, low_open=True, high=89.0)
@@ -442,6 +547,8 @@ class ModelBased:
             check_real(self.max_crossover, "max_crossover", "ModelBased", low=0.0, low_open=True)
             check_real(self.min_margin_deg, "min_margin_deg", "ModelBased", low=0.0, high=self.phase_margin_deg)
             check_bool(self.sequential, "sequential", "ModelBased")
+            check_real(self.phase_margin_floor_deg, "phase_margin_floor_deg", "ModelBased", low=0.0, high=self.phase_margin_deg)
+            check_real(self.unstable_pole_factor, "unstable_pole_factor", "ModelBased", low=0.0)
 
     def __init__(self, *, context, seed: int, **options: Any) -> None:
         self.options = self.Options(**options)
@@ -457,6 +564,8 @@ class ModelBased:
             max_crossover=self.options.max_crossover,
             min_margin_deg=self.options.min_margin_deg,
             sequential=self.options.sequential,
+            phase_margin_floor_deg=self.options.phase_margin_floor_deg,
+            unstable_pole_factor=self.options.unstable_pole_factor,
         )
         unit = np.asarray(self._space.to_unit(self.gains), float)
         outside = (unit < 0.0) | (unit > 1.0)
