@@ -15,7 +15,7 @@ from uuv_envs.analysis.coupling import (
     siso_margins,
 )
 from uuv_envs.analysis.linearize import INPUTS, OUTPUTS, Linearization, OperatingPoint, Trim, linearization, linearize
-from uuv_envs.analysis.sampled import sampled_step_response
+from uuv_envs.analysis.sampled import sampled_step_response, saturation_free_amplitude
 
 __all__ = [
     "INPUTS",
@@ -35,4 +35,5 @@ __all__ = [
     "Analysis",
     "analyze",
     "sampled_step_response",
+    "saturation_free_amplitude",
 ]
