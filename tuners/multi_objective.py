@@ -295,30 +295,41 @@ def run_multi_objective_stage(
 
 
 def save_front_figure(result: MultiObjectiveResult, path: str | Path) -> Path:
-    """Draw every evaluation, the Pareto front and the knee (first two objectives) to ``path`` (PNG)."""
+    """Draw the evaluations, the Pareto front and the knee (first two objectives) to ``path`` (PNG).
+
+    Left: every evaluation that did not crash, on log axes when all values are positive (the
+    values span orders of magnitude). Right: the front, zoomed to its own range.
+    """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     c = result.costs
     f = result.front_costs
-    fig = Figure(figsize=(5.5, 4.2), layout="constrained")
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
-    ok = ~np.array([e.crashed for e in result.evaluations], dtype=bool)
-    ax.plot(c[ok, 0], c[ok, 1], ".", color="0.65", ms=4, label="evaluation")
-    ax.step(f[:, 0], f[:, 1], where="post", color="tab:blue", lw=1.0)
-    ax.plot(f[:, 0], f[:, 1], "o", color="tab:blue", ms=4, label=f"Pareto front ({len(f)})")
     k = result.knee.costs
-    ax.plot([k[0]], [k[1]], "*", color="tab:red", ms=14, label="knee")
-    ax.set_xlabel(result.objectives[0])
-    ax.set_ylabel(result.objectives[1])
-    lo0, hi0 = np.percentile(c[ok, 0], [0, 90]) if ok.any() else (0, 1)
-    lo1, hi1 = np.percentile(c[ok, 1], [0, 90]) if ok.any() else (0, 1)
-    ax.set_xlim(lo0 - 0.05 * (hi0 - lo0), max(hi0, f[:, 0].max()) + 0.05 * (hi0 - lo0))
-    ax.set_ylim(lo1 - 0.05 * (hi1 - lo1), max(hi1, f[:, 1].max()) + 0.05 * (hi1 - lo1))
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title(f"{result.stage} [{result.sampler}, seed {result.seed}]: {len(result.evaluations)} evaluations")
+    ok = ~np.array([e.crashed for e in result.evaluations], dtype=bool) & np.all(np.isfinite(c[:, :2]), axis=1)
+    fig = Figure(figsize=(10.0, 4.2), layout="constrained")
+    FigureCanvasAgg(fig)
+    for j, zoom in enumerate((False, True)):
+        ax = fig.add_subplot(1, 2, j + 1)
+        ax.plot(c[ok, 0], c[ok, 1], ".", color="0.65", ms=4, label="evaluation")
+        ax.step(f[:, 0], f[:, 1], where="post", color="tab:blue", lw=1.0)
+        ax.plot(f[:, 0], f[:, 1], "o", color="tab:blue", ms=4, label=f"Pareto front ({len(f)})")
+        ax.plot([k[0]], [k[1]], "*", color="tab:red", ms=14, label="knee")
+        ax.set_xlabel(result.objectives[0])
+        ax.set_ylabel(result.objectives[1])
+        if zoom:
+            for lim, col in ((ax.set_xlim, 0), (ax.set_ylim, 1)):
+                lo, hi = float(f[:, col].min()), float(f[:, col].max())
+                pad = 0.08 * (hi - lo) if hi > lo else max(abs(lo) * 0.05, 1e-9)
+                lim(lo - pad, hi + pad)
+            ax.set_title("the front")
+        else:
+            if ok.any() and np.all(c[ok, :2] > 0):
+                ax.set_xscale("log")
+                ax.set_yscale("log")
+            ax.set_title(f"{result.stage} [{result.sampler}, seed {result.seed}]: {len(result.evaluations)} evaluations")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
