@@ -23,16 +23,18 @@ lie on a log grid (up to ``max_crossover``); a design at one of them is feasible
   the original's derivative on the error saturates the thrusters for a few milliseconds for any
   ``kd > 0``, as it does for the manual gains; it is not constrained.)
 * if the channel is open-loop unstable, the crossover is at least ``unstable_pole_factor`` (2)
-  times its fastest unstable pole: the classical limitation ``w_c > 2 |p|`` for a real
-  right-half-plane pole ``p`` (the dual of ``w_c < z / 2`` for a RHP zero; Zhou and Doyle,
-  *Essentials of Robust Control*, loop-shaping guidelines). A pole counts as the channel's own if
+  times its fastest unstable pole: the usual rule ``w_c > 2 |p|`` for a real right-half-plane
+  pole ``p``, the dual of ``w_c < z / 2`` for a RHP zero (Zhou and Doyle, *Essentials of Robust
+  Control*, loop-shaping guidelines: the loop gain must be large around the modulus of any RHP
+  pole). A pole counts as the channel's own if
   its modal term carries at least :data:`MODAL_WEIGHT` (1 %) of the channel's response at its
   frequency; a mode another loop owns and this one sees only through a weak coupling is neither
   its to stabilise nor a bound on its crossover (the SISO stability check uses the same rule).
 
 If no crossover meets these with the 60 deg target, the target is lowered in steps of 5 deg down
-to ``phase_margin_floor_deg`` (30) and the first that can be met is kept (MATLAB's ``pidtune``
-likewise returns the margin it can reach when the target cannot be met).
+to ``phase_margin_floor_deg`` (30) and the first that can be met is kept (MathWorks documents for
+``pidtune`` that the selected crossover can restrict the achievable phase margin; it then reports
+the margin it reached, as :attr:`LoopDesign.phase_margin` does here).
 
 Among the feasible designs (one per crossover on the grid, the integral corner ``ki / kp`` at or
 below the crossover; if none keeps it there, the search is repeated without that limit) the one
@@ -51,7 +53,14 @@ on the lower legs) decayed with it, and the mixed m + deg distance to waypoint 7
 0.2 switching radius until the 300 s cap (waypoints reached at 18.6, 37.3, 56.0, 74.8, 158.1 and
 241.3 s, nothing saturated). 60 deg cannot be met above 2 x 1.79 rad/s (the unstable pole, the
 thruster lag and the delay put the channel's phase at -204 deg at 3 rad/s); the design settles
-for 40 deg at 3.7 rad/s, a loop fast enough to hold the Munk mode, and completes the square.
+for 40 deg at 3.7 rad/s, a loop fast enough to hold the Munk mode, and completes the square
+(166.4 s at the 300 s cap; the manual gains 158.95 s). What it leaves: that yaw loop is soft at low
+frequency (kp = 0.061 N m/deg), so a sway motion turns the heading (Munk moment) and the rotated
+trim force feeds sway back; the sway channel seen by the y loop has a phase of -204 to -219 deg
+from 0.3 to 2 rad/s (-154 to -171 deg decoupled), 60 deg is met only at 0.32 rad/s, and the
+sway-yaw pair stays lightly damped: the 5 deg yaw step rings with a period of about 8 s (step IAE
+48.6 against the manual gains' 5.4) and the y step is slow (19.3 against 5.4). A lower target
+for y (40 deg at 1.8 rad/s) would be faster; the design keeps the 60 deg wherever it can be met.
 
 Finding (VITA-1): the roll and pitch channels are a lightly damped hydrostatic resonance (7.1 and
 7.7 rad/s, damping ratio 0.01) behind the 0.175 s thruster lag. A PID cannot
