@@ -124,21 +124,24 @@ def _summary(result) -> str:
 
 
 def _seconds(v: float) -> str:
-    return f"{v:.1f} s" if math.isfinite(v) else "inf"
+    return f"{v:.1f} s" if math.isfinite(v) else ("-" if math.isnan(v) else "inf")
 
 
 def _scenario_summary(closings) -> str:
     """The held-out scenario closing as a small table (completion times in s; inf: not completed)."""
     c0 = closings[0]
     lines = [
-        f"closing over held-out scenarios {c0.scenarios} (square, cap {c0.cap_s:g} s; inf = not completed):",
-        f"  {'gains':<7} {'completion rate':>16} {'median':>9} {'p90':>9} {'worst':>9} {'crashed':>8}  worst scenario",
+        f"closing over held-out scenarios {c0.scenarios} (square, cap {c0.cap_s:g} s; inf = not completed; "
+        "slowest done = the largest time of the completed ones):",
+        f"  {'gains':<7} {'completion rate':>16} {'median':>9} {'p90':>9} {'worst':>9} {'slowest done':>13} "
+        f"{'crashed':>8}  worst scenario",
     ]
     for c in closings:
         rate = f"{c.completion_rate:.3f} ({c.n_completed}/{c.n_scenarios})"
         lines.append(
             f"  {c.label:<7} {rate:>16} {_seconds(c.median_completion_s):>9} {_seconds(c.quantiles_s['q90']):>9} "
-            f"{_seconds(c.worst_completion_s):>9} {c.n_crashed:>8}  {c.worst_scenario} (ln eTxIAE {c.worst_log_cost:.1f})"
+            f"{_seconds(c.worst_completion_s):>9} {_seconds(c.slowest_completed_s):>13} {c.n_crashed:>8}  "
+            f"{c.worst_scenario} (ln eTxIAE {c.worst_log_cost:.1f})"
         )
     return "\n".join(lines)
 

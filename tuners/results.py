@@ -201,6 +201,12 @@ class ScenarioClosing:
         """Scenarios whose square was completed."""
         return sum(math.isfinite(t) for t in self.completion_times_s)
 
+    @property
+    def slowest_completed_s(self) -> float:
+        """The largest completion time of the completed scenarios, s (nan when none completed)."""
+        done = [t for t in self.completion_times_s if math.isfinite(t)]
+        return max(done) if done else math.nan
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-able (inf as the string "inf")."""
         d = asdict(self)

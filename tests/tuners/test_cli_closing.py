@@ -59,7 +59,8 @@ def test_the_nominal_set_gives_the_nominal_closing_and_the_papers_manual_time(tm
     # the paper's manual gains finish the square in 158.9 s (SPEC 6.4); 0.5 s as in test_cli.py
     assert manual.completion_rate == 1.0 and manual.n_crashed == 0
     assert manual.median_completion_s == pytest.approx(REPORTED["manual"]["completion_s"], abs=0.5)
-    assert manual.worst_completion_s == manual.median_completion_s
+    assert manual.worst_completion_s == manual.median_completion_s == manual.slowest_completed_s
+    assert tuned.completion_rate > 0 or math.isnan(tuned.slowest_completed_s)
     assert manual.worst_log_cost == pytest.approx(res.closing_of("manual").log_cost, rel=1e-9)
     assert run_plan(str(_plan(tmp_path)), "random", seed=0, closing_cap_s=50.0).scenario_closing is None
 
