@@ -78,7 +78,7 @@ def _row(plan: str, optimizer: str, seed: int | str, gains: np.ndarray, heldout:
         "evaluations": n_evals,
         "tuning_wall_s": round(wall, 1),
         "source_hash": prov["source_hash"],
-        "gains": " ".join(f"{v:.6g}" for v in gains),
+        "gains": " ".join(repr(float(v)) for v in gains),  # full precision: the gains can be flown again
         "provenance": prov,
     }
 
