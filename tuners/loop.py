@@ -68,7 +68,7 @@ class StageContext:
         for loop, g in (inherited or {}).items():
             base[loop_slice(loop)] = g
         env = gym.make(stage.env_id, loops=stage.loops, base_gains=base, **stage.env_kwargs).unwrapped
-        space = SearchSpace.from_box(env.action_labels, stage.search_box)
+        space = SearchSpace.from_box(env.action_labels, stage.search_box, stage.search_scale)
         return cls(stage=stage, space=space, base_gains=env.base_gains, env=env)
 
     @property

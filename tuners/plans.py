@@ -3,7 +3,13 @@
 Built in, exactly as the paper ran them (SPEC 5.5): ``paper-staged`` (roll, pitch and yaw steps
 at 200 evaluations each with every other gain at zero; then x, y and z steps at 100 each with
 the tuned attitude gains and the other position loops at zero) and ``paper-simultaneous``
-(all 18 gains on the square path, 1000 evaluations). Plans can also be read from TOML
+(all 18 gains on the square path, 1000 evaluations). Also built in (issue 8.5):
+``paper-staged-local`` (the paper's six stages, budgets and thresholds, each stage's box a
+:class:`~tuners.local_box.LocalBox` around the model-based gains, factor 4 on a log scale, and
+the model-based gains evaluated first) and ``proposed`` (what :func:`tuners.propose_plan`
+proposes for VITA-1 from the analysis of the manual gains, shipped as ``tuners/data/proposed.toml``,
+the output of ``uuv-tune propose --gains manual``). Both are built on first use (the model-based
+design takes about 10 s), so importing :mod:`tuners` stays fast. Plans can also be read from TOML
 (:func:`load_plan`; the schema is in the README).
 """
 
@@ -12,20 +18,33 @@ from __future__ import annotations
 import inspect
 import math
 import tomllib
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, MutableMapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
+from tuners.local_box import AROUND, LocalBox
 from tuners.names import check_file_name, safe_file_name
 from tuners.paper import PATH_THRESHOLD, SIMULTANEOUS, STAGED, STEP_THRESHOLDS
 from uuv_envs.envs import ENV_IDS, UUVSquareEnv, UUVStepEnv
 from uuv_envs.gains import DOFS, loop_slots, search_box
 from uuv_envs.validation import did_you_mean
 
-__all__ = ["Stage", "Plan", "PLANS", "get_plan", "load_plan", "plan_from_dict", "plan_names", "check_plan"]
+__all__ = [
+    "Stage",
+    "Plan",
+    "PLANS",
+    "LocalBox",
+    "STAGED_LOCAL",
+    "PROPOSED",
+    "get_plan",
+    "load_plan",
+    "plan_from_dict",
+    "plan_names",
+    "check_plan",
+]
 
 #: ``env_kwargs`` a stage may not set: the environment id and the stage's own fields set them.
 _SET_BY_STAGE = {
@@ -73,8 +92,10 @@ class Stage:
     loops : tuple of str or None
         The loops this stage tunes, in the order x, y, z, roll, pitch, yaw; None means the
         environment's own (the stepped loop, or all six for the square).
-    box : tuple of (low, high) or None
-        Search box of the tuned gains (3 per loop, physical units); None is the paper's box.
+    box : tuple of (low, high), LocalBox or None
+        Search box of the tuned gains (3 per loop, physical units); None is the paper's box; a
+        :class:`~tuners.local_box.LocalBox` (or a mapping of its fields) sets it around prior
+        gains, on a linear or log scale (:attr:`search_box`, :attr:`search_scale`).
     base_gains : tuple of 18 floats
         Gains of every loop the stage does not tune and does not inherit; zeros by default.
     inherit : tuple of str
@@ -84,20 +105,29 @@ class Stage:
         Evaluation budget (>= 1).
     cost_threshold : float or None
         Stop as soon as the best cost is strictly below this (SPEC 4.4); None never stops early.
-    initial_points : tuple of gain rows
+    initial_points : tuple of gain rows, or "around"
         Gains evaluated first, before the optimiser proposes anything (counted in the budget).
+        ``"around"`` (with a local box) is the box's prior gains, clipped to the box; it is
+        stored as that one row (:attr:`initial_around` remembers it).
     """
 
     name: str
     env_id: str
     env_kwargs: Mapping[str, Any] = field(default_factory=dict)
     loops: tuple[str, ...] | None = None
-    box: tuple[tuple[float, float], ...] | None = None
+    box: tuple[tuple[float, float], ...] | LocalBox | None = None
     base_gains: tuple[float, ...] = (0.0,) * 18
     inherit: tuple[str, ...] = ()
     max_evaluations: int
     cost_threshold: float | None = None
-    initial_points: tuple[tuple[float, ...], ...] = ()
+    initial_points: tuple[tuple[float, ...], ...] | str = ()
+    # Set by __post_init__ as plain attributes, not fields, so that dataclasses.asdict (the
+    # checkpoints' fingerprint) and equality see only what the user gave:
+    #: the resolved rows and scale of a local box (None for an explicit or the paper's box)
+    _local_rows: ClassVar[tuple[tuple[float, float], ...] | None] = None
+    _local_scale: ClassVar[tuple[str, ...] | None] = None
+    #: True if ``initial_points`` was given as ``"around"``
+    initial_around: ClassVar[bool] = False
 
     def __post_init__(self) -> None:
         owner = f"Stage {self.name!r}"
@@ -140,7 +170,18 @@ class Stage:
             )
         object.__setattr__(self, "base_gains", tuple(float(v) for v in base))
         d = 3 * len(self.loops)
-        if self.box is not None:
+        if isinstance(self.box, Mapping):
+            try:
+                object.__setattr__(self, "box", LocalBox.from_mapping(self.box))
+            except (TypeError, ValueError) as exc:
+                raise type(exc)(f"The 'box' parameter of {owner}: {exc}") from None
+        prior = None
+        if isinstance(self.box, LocalBox):
+            plant = self.env_kwargs.get("plant")
+            rows, scale, prior = self.box.resolve(self.loops, plant)
+            object.__setattr__(self, "_local_rows", tuple((float(a), float(b)) for a, b in rows))
+            object.__setattr__(self, "_local_scale", scale)
+        elif self.box is not None:
             box = np.asarray(self.box, dtype=float)
             if box.shape != (d, 2) or not np.all(np.isfinite(box)) or np.any(box[:, 0] >= box[:, 1]):
                 raise ValueError(
@@ -148,6 +189,19 @@ class Stage:
                     f"Got {self.box!r} instead."
                 )
             object.__setattr__(self, "box", tuple((float(a), float(b)) for a, b in box))
+        if isinstance(self.initial_points, str):
+            if self.initial_points != AROUND:
+                raise ValueError(
+                    f"The 'initial_points' parameter of {owner} must be rows of {d} finite gains or {AROUND!r}. "
+                    f"Got {self.initial_points!r} instead." + did_you_mean(self.initial_points, [AROUND])
+                )
+            if prior is None:
+                raise ValueError(
+                    f"The 'initial_points' parameter of {owner} is {AROUND!r}, which needs a local box "
+                    f"(box = {{ around = ... }}) to start from. Got box = {self.box!r} instead."
+                )
+            object.__setattr__(self, "initial_points", (tuple(prior),))
+            object.__setattr__(self, "initial_around", True)
         try:
             pts = np.asarray(self.initial_points, dtype=float) if len(self.initial_points) else np.zeros((0, d))
         except (TypeError, ValueError):
@@ -165,7 +219,14 @@ class Stage:
     @property
     def search_box(self) -> np.ndarray:
         """The search box, shape (3 len(loops), 2)."""
+        if self._local_rows is not None:
+            return np.asarray(self._local_rows, dtype=float)
         return np.asarray(self.box, dtype=float) if self.box is not None else search_box(self.loops)
+
+    @property
+    def search_scale(self) -> tuple[str, ...] | None:
+        """The scale of each tuned gain (``'linear'`` or ``'log'``), or None: linear (the paper's)."""
+        return self._local_scale
 
     @property
     def slots(self) -> np.ndarray:
@@ -257,7 +318,78 @@ def _paper_simultaneous() -> Plan:
     )
 
 
-PLANS: dict[str, Plan] = {STAGED: _paper_staged(), SIMULTANEOUS: _paper_simultaneous()}
+#: Name of the paper's stages with boxes around the model-based gains (issue 8.5).
+STAGED_LOCAL = "paper-staged-local"
+#: Name of the plan :func:`tuners.propose_plan` proposes for VITA-1 from the manual gains' analysis.
+PROPOSED = "proposed"
+#: The local box of ``paper-staged-local``.
+STAGED_LOCAL_BOX = LocalBox(around="model-based", factor=4.0, scale="log")
+
+
+def _paper_staged_local() -> Plan:
+    """The paper's six stages, each with its box around the model-based gains and starting from them."""
+    from dataclasses import replace
+
+    stages = tuple(replace(s, box=STAGED_LOCAL_BOX, initial_points=AROUND) for s in _paper_staged().stages)
+    return Plan(name=STAGED_LOCAL, stages=stages)
+
+
+def _proposed() -> Plan:
+    """``tuners/data/proposed.toml``: ``uuv-tune propose --gains manual --threshold 0.1`` for VITA-1.
+
+    Shipped rather than recomputed: the analysis behind it simulates every loop's step and
+    linearises the plant (python-control), which is neither instant nor a core dependency.
+    """
+    from importlib.resources import files
+
+    text = files("tuners").joinpath("data", "proposed.toml").read_text()
+    return plan_from_dict(tomllib.loads(text), source="tuners/data/proposed.toml")
+
+
+class _PlanRegistry(MutableMapping):
+    """Name -> :class:`Plan`, where an entry may be a builder called (once) on first access.
+
+    Listing the names (``list(PLANS)``, ``name in PLANS``) builds nothing.
+    """
+
+    def __init__(self) -> None:
+        self._plans: dict[str, Plan | Callable[[], Plan]] = {}
+
+    def register_lazy(self, name: str, builder: Callable[[], Plan]) -> None:
+        """Register ``builder`` under ``name``; it runs the first time the plan is looked up."""
+        self._plans[name] = builder
+
+    def __getitem__(self, name: str) -> Plan:
+        entry = self._plans[name]
+        if not isinstance(entry, Plan):
+            entry = entry()
+            self._plans[name] = entry
+        return entry
+
+    def __setitem__(self, name: str, plan: Plan) -> None:
+        if not isinstance(plan, Plan):
+            raise TypeError(f"PLANS[{name!r}] must be a Plan. Got {plan!r} instead.")
+        self._plans[name] = plan
+
+    def __delitem__(self, name: str) -> None:
+        del self._plans[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._plans)
+
+    def __len__(self) -> int:
+        return len(self._plans)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._plans
+
+    def __repr__(self) -> str:
+        return f"PLANS({', '.join(map(repr, self._plans))})"
+
+
+PLANS: _PlanRegistry = _PlanRegistry()
+PLANS[STAGED] = _paper_staged()
+PLANS[SIMULTANEOUS] = _paper_simultaneous()
 
 
 def plan_names() -> tuple[str, ...]:
@@ -333,12 +465,19 @@ def plan_from_dict(data: Mapping[str, Any], *, source: str = "plan") -> Plan:
         for key in ("box", "initial_points"):
             if key in st:
                 v = st[key]
+                if key == "box" and isinstance(v, Mapping):
+                    kwargs[key] = dict(v)  # a local box, { around = ..., factor = ..., scale = ... }
+                    continue
+                if key == "initial_points" and isinstance(v, str):
+                    kwargs[key] = v  # "around"; Stage checks it
+                    continue
                 if (
                     isinstance(v, str)
                     or not isinstance(v, Sequence)
                     or not all(isinstance(row, Sequence) and not isinstance(row, str) for row in v)
                 ):
-                    raise ValueError(f"{where}: field {key!r} must be an array of arrays (rows). Got {v!r} instead.")
+                    also = " or a table { around = ..., factor = ..., scale = ... }" if key == "box" else f" or {AROUND!r}"
+                    raise ValueError(f"{where}: field {key!r} must be an array of arrays (rows){also}. Got {v!r} instead.")
                 kwargs[key] = tuple(tuple(row) for row in v)
         try:
             stages.append(Stage(**kwargs))
@@ -389,3 +528,5 @@ def _register_robust_plans() -> None:
 
 
 _register_robust_plans()
+PLANS.register_lazy(STAGED_LOCAL, _paper_staged_local)
+PLANS.register_lazy(PROPOSED, _proposed)

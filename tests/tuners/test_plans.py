@@ -21,7 +21,14 @@ def _names(waves):
 
 
 def test_builtin_plan_names():
-    assert plan_names() == ("paper-staged", "paper-simultaneous", "paper-staged-robust", "paper-simultaneous-robust")
+    assert plan_names() == (
+        "paper-staged",
+        "paper-simultaneous",
+        "paper-staged-robust",
+        "paper-simultaneous-robust",
+        "paper-staged-local",
+        "proposed",
+    )
     assert set(tuners.PLANS) == set(plan_names())
     # the robust plans are the paper's stages on scenario sets (issue 9)
     robust, paper = tuners.PLANS["paper-staged-robust"], tuners.PLANS["paper-staged"]
