@@ -27,7 +27,6 @@ about 10 s on its first call in a process and is cached after that.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -95,10 +94,7 @@ class LocalBox:
                 )
         else:
             object.__setattr__(self, "around", check_vector(self.around, "around", "LocalBox", 18, low=0.0))
-        factor = check_real(self.factor, "factor", "LocalBox", low=1.0, low_open=True)
-        if not math.isfinite(factor):
-            raise ValueError(f"The 'factor' parameter of LocalBox must be a finite float > 1. Got {self.factor!r} instead.")
-        object.__setattr__(self, "factor", factor)
+        object.__setattr__(self, "factor", check_real(self.factor, "factor", "LocalBox", low=1.0, low_open=True))
         check_choice(self.scale, "scale", "LocalBox", SCALES)
 
     def resolve(self, loops: Sequence[str], plant: Any = None) -> tuple[np.ndarray, tuple[str, ...], np.ndarray]:

@@ -61,7 +61,7 @@ class SearchSpace:
             )
         from uuv_envs.validation import check_choice
 
-        for name, s, a in zip(self.names, self.scale, lo):
+        for name, s, a in zip(self.names, self.scale, lo.tolist()):
             check_choice(s, f"scale of {name}", "SearchSpace", SCALES)
             if s == "log" and not a > 0:
                 raise ValueError(
