@@ -104,7 +104,8 @@ def model_based_closing(root: Path, cap_s: float = 300.0) -> tuple[ClosingEvalua
     The same closing evaluation as the manual gains' (:func:`tuners.runner.closing_evaluation`,
     ``cap_s`` cap). Cached in ``root/model_based.json`` with the provenance of the code that made
     it and recomputed when the source differs. Returns ``(closing, note)``: ``closing`` is None
-    when the design cannot be made here (the ``analysis`` extra missing), and ``note`` says why.
+    when the design cannot be made here (the ``analysis`` extra missing, or the design raising),
+    and ``note`` says why.
     """
     import json
 
@@ -125,6 +126,8 @@ def model_based_closing(root: Path, cap_s: float = 300.0) -> tuple[ClosingEvalua
             gains, _ = design_gains()
         except ImportError as exc:
             return None, f"the model-based row needs the 'analysis' extra ({exc})."
+        except Exception as exc:  # noqa: BLE001 - a failing design must not cost the whole report
+            return None, f"the model-based design failed here ({type(exc).__name__}: {exc})."
         from tuners.runner import closing_evaluation
 
         c = _MODEL_BASED[key] = closing_evaluation(np.asarray(gains, dtype=float), "model-based", cap_s=cap_s)

@@ -103,14 +103,22 @@ def test_the_performance_table_has_a_model_based_row_beside_the_manual_gains(fol
         assert list(csv.reader(fh))[2] == mb
 
 
-def test_without_the_analysis_extra_the_model_based_row_is_left_out_with_a_note(folder, monkeypatch):
+@pytest.mark.parametrize(
+    "error, note",
+    [
+        (ImportError("No module named 'control'"),
+         "Left out here: the model-based row needs the 'analysis' extra (No module named 'control')"),
+        (RuntimeError("singular"), "Left out here: the model-based design failed here (RuntimeError: singular)"),
+    ],
+)
+def test_without_a_design_the_model_based_row_is_left_out_with_a_note(folder, monkeypatch, error, note):
     import tuners.backends.model_based as mbmod
 
-    def missing(*args, **kwargs):
-        raise ImportError("No module named 'control'")
+    def failing(*args, **kwargs):
+        raise error
 
     R._MODEL_BASED.clear()
-    monkeypatch.setattr(mbmod, "design_gains", missing)
+    monkeypatch.setattr(mbmod, "design_gains", failing)
     summary = build_report(folder).read_text()
     assert "| model-based |" not in summary
-    assert "Left out here: the model-based row needs the 'analysis' extra (No module named 'control')" in summary
+    assert note in summary
