@@ -96,10 +96,10 @@ def test_quick_grid_local_pool_report_tables(quick_pool):
     perf = read_csv(root / "performance.csv")
     gains = {"paper-staged": "staged", "paper-simultaneous": "simultaneous"}
     assert [r["gains"] for r in perf if r["optimizer"] == "-"] == ["manual"]
-    assert sorted((r["optimizer"], r["gains"]) for r in perf if r["optimizer"] != "-") == sorted(
-        (o, gains[p]) for o, p in pairs
-    )
-    assert all(r["runs"] == "2" for r in perf if r["optimizer"] != "-")
+    tuned = [r for r in perf if r["optimizer"] != "-" and r["gains"] != "designed"]
+    assert sorted((r["optimizer"], r["gains"]) for r in tuned) == sorted((o, gains[p]) for o, p in pairs)
+    assert all(r["runs"] == "2" for r in tuned)
+    assert [r["optimizer"] for r in perf if r["gains"] == "designed"] == ["model-based"]  # issue 8 item 4
 
     runs = read_csv(root / "runs.csv")
     assert sorted(r["key"] for r in runs) == sorted(s.key for s in quick_pool["specs"])
@@ -302,6 +302,6 @@ def test_toml_plan_runs_appear_in_cost_and_performance_tables(tmp_path):
     assert rec["status"] == "ok" and rec["result"]["n_evaluations"] == 5
     assert [r["plan"] for r in read_csv(root / "scores.csv")] == ["tiny"]  # the report does read the run
     cost = read_csv(root / "cost.csv")
-    perf = [r for r in read_csv(root / "performance.csv") if r["optimizer"] != "-"]
+    perf = [r for r in read_csv(root / "performance.csv") if r["optimizer"] != "-" and r["gains"] != "designed"]
     assert [(r["optimizer"], r["plan"]) for r in cost] == [("random", "tiny")]
     assert [r["optimizer"] for r in perf] == ["random"]
