@@ -105,6 +105,38 @@ def test_bo_trust_region_beats_random_search_in_18d():
     assert y.min() - 1.0 < 0.5 * (rs.min() - 1.0)
 
 
+def _flat_run(mode: str, budget: int = 110):
+    """bo in 18-D on a flat cost (nothing ever improves), with a trust region that collapses fast."""
+    opt = BO(
+        context=_context(18, budget), seed=3, tr_restart=mode, n_init=10, n_candidates=64, n_polish=0,
+        tr_failure_tolerance=2, tr_length_init=0.4, tr_length_min=0.2, refit_every=50,
+    )
+    x, _ = _run(opt, lambda u: np.full(len(u), 7.0), budget)
+    return opt, x
+
+
+def test_fresh_restart_starts_a_new_space_filling_design_away_from_the_old_region():
+    opt, x = _flat_run("fresh")
+    assert opt.stats["tr_restarts"] >= 2 and opt.stats["fresh_restarts"] == opt.stats["tr_restarts"]
+    life = opt._life
+    assert 0 < life < len(x)
+    new = x[life : life + opt.n_init]
+    # a scrambled Sobol design over the whole cube: about uniform (coordinate std ~ 0.29), not the
+    # box of side <= 0.4 around the old centre that the collapsed region sampled
+    assert np.all(new.std(0) > 0.15)
+    assert np.max(np.abs(new - x[life - 1]).max(1)) > 0.4
+
+
+def test_incumbent_restart_keeps_the_region_s_life_and_adaptive_moves_on_when_stuck():
+    inc, _ = _flat_run("incumbent")
+    assert inc.stats["tr_restarts"] >= 2 and inc.stats["fresh_restarts"] == 0 and inc._life == 0
+    ada, _ = _flat_run("adaptive")
+    # the first life improved on nothing-yet (its best beats +inf): it reopens at its incumbent once;
+    # after that nothing improves, so every later collapse starts afresh
+    assert ada.stats["tr_restarts"] >= 3
+    assert ada.stats["fresh_restarts"] == ada.stats["tr_restarts"] - 1
+
+
 # --------------------------------------------------------------------------- contract
 
 

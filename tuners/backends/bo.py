@@ -36,11 +36,20 @@ for ranks; local candidates clipped onto the faces gave attitude gains with ki e
 its bound, after which fewer position thresholds were reachable (22 against 26 of 36 stage
 thresholds over six paper-staged runs).
 
-Known limit: on the 18-D square (paper-simultaneous) no setting tried reached 6e21 in the
-development runs (trust region with the defaults, TuRBO's own sizes, perturbing one coordinate,
-no trust region, a length-scale prior): the best stayed at ln eTxIAE ~ 100 (episodes that do not
-complete), and the fitted length scales collapsed to their lower bound with the noise at ~0.3,
-a white-noise model of the unfinished plateau.
+Trust-region restarts (``tr_restart``): TuRBO-1 restarts a collapsed region from a fresh design
+and forgets the old data; keeping the incumbent instead (the 0.2.0 rule) left runs on the
+unfinished plateau of the square for the whole budget (ties at ln eTxIAE 100.2: the vehicle held
+at its first waypoint with a steady error). The default ("adaptive") reopens at the incumbent only
+when the life that collapsed improved the run's best, and otherwise starts afresh. On development
+seeds 100-119 of paper-simultaneous it reached 6e21 in 7 of 20 runs (incumbent: 6 of 20; fresh
+on 100-109: 3 of 10, with completing gains found in 7 of 10 but then lost).
+
+Known limit: on the 18-D square the bottleneck is finding any gains that complete it within the
+100 s cap. Uniform sampling completes in 4 of 6000 draws (``benchmarks.square_landscape``), and
+the unfinished episodes' costs lead a model away from them (higher kd_pitch and kd_yaw lower the
+plateau's cost, while completing gains need low ones), so no setting tried finds them much more
+often than random search does (about half the runs within 1000 evaluations); once found, the
+trust region reaches 6e21 within 10-300 more evaluations in most runs.
 """
 
 from __future__ import annotations
@@ -62,6 +71,8 @@ from tuners.gp.warping import WARPINGS, warp
 from uuv_envs.validation import check_bool, check_choice, check_int, check_real
 
 __all__ = ["BO"]
+
+TR_RESTARTS = ("adaptive", "fresh", "incumbent")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -101,6 +112,16 @@ class _Options:
     tr_length_init, tr_length_min, tr_length_max : float
         Trust-region side (unit-cube widths, before the length-scale weighting).
     tr_success_tolerance, tr_failure_tolerance : int
+    tr_restart : {"adaptive", "fresh", "incumbent"}
+        What a collapsed trust region restarts from. "fresh" (TuRBO-1): a new scrambled-Sobol
+        design of ``n_init`` points, and from then on the GP, the region's centre and its
+        success count see only the points of this new life (the earlier points stay in the
+        run's record; the loop keeps the overall best). "incumbent": the region reopens at
+        ``tr_length_init`` around the best point of its life, with the life's points in the GP.
+        "adaptive": "incumbent" when the life that collapsed improved the best of the whole
+        run since it began or last reopened (by the success rule's 1e-3 in log cost), else
+        "fresh" - a region that keeps finding better points keeps its basin, one stuck on a
+        plateau of tied costs moves on.
     perturb_coords : float
         Expected number of perturbed coordinates per trust-region candidate.
     window_best, window_recent : int
@@ -128,6 +149,7 @@ class _Options:
     tr_length_max: float = 1.6
     tr_success_tolerance: int = 3
     tr_failure_tolerance: int = 9
+    tr_restart: str = "adaptive"
     perturb_coords: float = 20.0
     window_best: int = 200
     window_recent: int = 100
@@ -162,6 +184,7 @@ class _Options:
         check_real(self.tr_length_max, "tr_length_max", o, low=self.tr_length_init)
         check_int(self.tr_success_tolerance, "tr_success_tolerance", o, low=1)
         check_int(self.tr_failure_tolerance, "tr_failure_tolerance", o, low=1)
+        check_choice(self.tr_restart, "tr_restart", o, TR_RESTARTS)
         check_real(self.perturb_coords, "perturb_coords", o, low=0.0, low_open=True)
         check_int(self.window_best, "window_best", o, low=1)
         check_int(self.window_recent, "window_recent", o, low=0)
@@ -215,19 +238,25 @@ class BO:
             if self.use_tr
             else None
         )
-        sobol = qmc.Sobol(d, scramble=True, seed=self.rng)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)  # balance properties need powers of 2
-            self._init_points = sobol.random(self.n_init)
+        self._init_points = self._design()
         self._x = np.empty((0, d))
         self._z = np.empty(0)  # log costs
+        self._life = 0  # index of the first point of the trust region's current life
+        self._bar = math.inf  # the run's best when the life began or last reopened
         self.hyper: Hyper | None = None
         self._since_fit = 0
-        self.stats = {"iterations": 0, "refits": 0, "tr_restarts": 0}
+        self.stats = {"iterations": 0, "refits": 0, "tr_restarts": 0, "fresh_restarts": 0}
+
+    def _design(self) -> np.ndarray:
+        """``n_init`` scrambled-Sobol points (a fresh scrambling at every call)."""
+        sobol = qmc.Sobol(self.dim, scramble=True, seed=self.rng)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # balance properties need powers of 2
+            return sobol.random(self.n_init)
 
     # ------------------------------------------------------------------ contract
     def ask(self, n: int) -> np.ndarray:
-        k = len(self._z)
+        k = len(self._z) - self._life
         if k < self.n_init:
             return self._init_points[k : k + 1].copy()
         return self.next_point()[None, :]
@@ -238,12 +267,25 @@ class BO:
         # log_cost is always finite by contract; guard anyway so the GP is never poisoned
         z = np.where(np.isfinite(z), z, np.finfo(float).max / 1e6)
         for row, v in zip(x, z):
-            if self.tr is not None and len(self._z) >= self.n_init:
-                best = float(self._z.min())
+            restarted = False
+            if self.tr is not None and len(self._z) - self._life >= self.n_init:
+                best = float(self._z[self._life :].min())
                 # TuRBO's success rule, y < best - 1e-3 |best|, on the cost: 1e-3 in log cost
+                before = self.tr.restarts
                 self.tr.update(v < best - 1e-3)
+                restarted = self.tr.restarts > before
+                self.stats["tr_restarts"] = self.tr.restarts
             self._x = np.vstack([self._x, row[None, :]])
             self._z = np.append(self._z, v)
+            if restarted:
+                mode = self.options.tr_restart
+                improved = float(self._z[self._life :].min()) < self._bar - 1e-3
+                if mode == "fresh" or (mode == "adaptive" and not improved):
+                    self._life = len(self._z)
+                    self._init_points = self._design()
+                    self.hyper = None
+                    self.stats["fresh_restarts"] += 1
+                self._bar = float(self._z.min())
 
     observe = tell
 
@@ -252,18 +294,20 @@ class BO:
 
     # ------------------------------------------------------------------ model
     def _window(self) -> np.ndarray:
+        """Indices of the points the GP sees: the current life's, at most the best and the newest."""
         n = len(self._z)
         o = self.options
-        if n <= o.window_best + o.window_recent:
-            return np.arange(n)
-        best = np.argsort(self._z, kind="stable")[: o.window_best]
+        life = np.arange(self._life, n)
+        if len(life) <= o.window_best + o.window_recent:
+            return life
+        best = self._life + np.argsort(self._z[self._life :], kind="stable")[: o.window_best]
         return np.union1d(best, np.arange(n - o.window_recent, n))
 
     def _posterior(self) -> Posterior:
         idx = self._window()
         x = self._x[idx]
         y = warp(self._z[idx], method=self.options.warping, clip_quantile=self.options.clip_quantile)
-        n = len(self._z)
+        n = len(idx)
         self._since_fit += 1
         if self.hyper is None or n < 2 * self.n_init + 10 or self._since_fit >= self.refit_every:
             fresh = self.hyper is None or self.stats["refits"] % 5 == 0  # a fresh start now and then
@@ -322,6 +366,4 @@ class BO:
             xp, fp = self._polish(post, cand[order[: self.options.n_polish]], best, bounds)
             if -fp > f_best:
                 x_best = xp
-        if self.tr is not None:
-            self.stats["tr_restarts"] = self.tr.restarts
         return x_best
