@@ -13,8 +13,11 @@ yaw gains on ``UUVStep-yaw``):
 * ``env.step`` of the nominal env and its ratio to the kernel call (the single-env fast path),
 
 and prints the medians, wall and CPU time, and the ratio ``n x single / batch``. The target
-(issue 9) is a ratio of at least 1.7 on 2 cores. On a shared machine the wall times move
-with the load; the CPU times show the work itself.
+(issue 9) is a ratio of at least 1.7 on 2 cores. The three are timed in interleaved rounds
+(4 single calls, one scenario batch, one plain batch), so that a drift of the machine's speed
+moves them alike; the median and range of the per-round ratios are printed too. Read the wall
+times: with numba's OpenMP layer the idle pool thread spins for a while after a parallel call,
+so the CPU time of a one-thread call right after a batch exceeds its wall time.
 """
 
 from __future__ import annotations
@@ -61,16 +64,33 @@ def run(n: int = 64, repeats: int = 15, scenarios: str = "all", seed: int = 0) -
     ev = ScenarioEvaluator(task, {"name": scenarios, "n": n, "seed": seed}, aggregate="cvar:0.9")
     rng = np.random.default_rng(seed)
     threads = numba.config.NUMBA_NUM_THREADS
-    numba.set_num_threads(1)
-    run_problem(g, prob)  # compile / load the cache
-    single, single_cpu = _timed(lambda: run_problem(g, prob), repeats * 4)
-    numba.set_num_threads(threads)
     rows = g[None, :].copy()
-    ev.run(rows, ev.draw_seeds(rng))
-    batch, batch_cpu = _timed(lambda: ev.run(rows, ev.draw_seeds(rng)), repeats)
     plain_rows = np.ascontiguousarray(np.tile(g, (n, 1)))
+    numba.set_num_threads(1)
+    run_problem(g, prob)  # compile / load the caches
+    numba.set_num_threads(threads)
+    ev.run(rows, ev.draw_seeds(rng))
     run_problem_batch(plain_rows, prob)
-    plain, plain_cpu = _timed(lambda: run_problem_batch(plain_rows, prob), repeats)
+    # Interleaved rounds (4 single episodes on one thread, then one scenario batch and one plain
+    # batch on all threads), so that a drift in the machine's speed - a shared or throttled
+    # host - moves every figure alike; each round also gives its own ratio.
+    t_single, c_single, t_batch, c_batch, t_plain, c_plain, ratios = [], [], [], [], [], [], []
+    for _ in range(repeats):
+        numba.set_num_threads(1)
+        w, c = _timed(lambda: run_problem(g, prob), 4)
+        t_single.append(w)
+        c_single.append(c)
+        numba.set_num_threads(threads)
+        w, c = _timed(lambda: ev.run(rows, ev.draw_seeds(rng)), 1)
+        t_batch.append(w)
+        c_batch.append(c)
+        w, c = _timed(lambda: run_problem_batch(plain_rows, prob), 1)
+        t_plain.append(w)
+        c_plain.append(c)
+        ratios.append(n * t_single[-1] / t_batch[-1])
+    single, single_cpu = float(np.median(t_single)), float(np.median(c_single))
+    batch, batch_cpu = float(np.median(t_batch)), float(np.median(c_batch))
+    plain, plain_cpu = float(np.median(t_plain)), float(np.median(c_plain))
     env = gym.make("UUVStep-yaw")
     env.reset(seed=0)
     a = g[loop_slice("yaw")]
@@ -95,6 +115,8 @@ def run(n: int = 64, repeats: int = 15, scenarios: str = "all", seed: int = 0) -
         "plain_batch_cpu_ms": 1e3 * plain_cpu,
         "n": n,
         "ratio_n_single_over_batch": ratio,
+        "ratio_per_round_median": float(np.median(ratios)),
+        "ratio_per_round_range": (float(np.min(ratios)), float(np.max(ratios))),
         "cpu_ratio_n_single_over_batch": n * single_cpu / batch_cpu,
         "target_ratio": TARGET_RATIO,
         "meets_target": bool(ratio >= TARGET_RATIO),
@@ -107,7 +129,7 @@ def run(n: int = 64, repeats: int = 15, scenarios: str = "all", seed: int = 0) -
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.scenario_speed", description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=64, help="scenarios in the set (default 64)")
-    parser.add_argument("--repeats", type=int, default=15, help="batched calls timed (single calls: 4x; default 15)")
+    parser.add_argument("--repeats", type=int, default=15, help="interleaved rounds: 4 single calls, one scenario batch, one plain batch (default 15)")
     parser.add_argument("--scenarios", default="all", help="the named set (default 'all')")
     parser.add_argument("--out", type=Path, default=None, help="also write the figures to this JSON file")
     args = parser.parse_args(argv)
@@ -123,6 +145,9 @@ def main(argv: list[str] | None = None) -> int:
           f"{r['set_batch_ms'] / r['plain_batch_ms']:.2f} wall, {r['set_batch_cpu_ms'] / r['plain_batch_cpu_ms']:.2f} CPU)")
     print(f"ratio {r['n']} x single / batch: {r['ratio_n_single_over_batch']:.2f} wall (target >= {TARGET_RATIO}: "
           f"{'met' if r['meets_target'] else 'NOT met'}), {r['cpu_ratio_n_single_over_batch']:.2f} CPU")
+    lo, hi = r["ratio_per_round_range"]
+    print(f"per interleaved round: median ratio {r['ratio_per_round_median']:.2f}, range [{lo:.2f}, {hi:.2f}] "
+          f"over {args.repeats} rounds")
     print(f"env.step (nominal): median {r['env_step_ms']:.2f} ms, kernel {r['env_step_kernel_ms']:.2f} ms, "
           f"ratio {r['env_step_over_kernel']:.3f}")
     if args.out is not None:
