@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from tuners.local_box import LocalBox
 from tuners.paper import STEP_THRESHOLDS
 from tuners.plans import Plan, Stage
 from uuv_envs.gains import DOFS
@@ -192,8 +193,14 @@ def plan_to_toml(plan: Plan, *, header: str = "") -> str:
             lines.append(f"cost_threshold = {_toml_value(st.cost_threshold)}")
         if st.inherit:
             lines.append(f"inherit = {_toml_value(list(st.inherit))}")
-        if st.box is not None:
+        if isinstance(st.box, LocalBox):
+            lines.append(f"box = {st.box.to_toml()}")
+        elif st.box is not None:
             lines.append(f"box = {_toml_value([list(r) for r in st.box])}")
+        if st.initial_around:
+            lines.append('initial_points = "around"')
+        elif st.initial_points:
+            lines.append(f"initial_points = {_toml_value([list(r) for r in st.initial_points])}")
         if any(g != 0.0 for g in st.base_gains):
             lines.append(f"base_gains = {_toml_value(list(st.base_gains))}")
         if st.env_kwargs:

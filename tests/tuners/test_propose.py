@@ -91,3 +91,21 @@ def test_a_proposed_plan_runs_unchanged(tmp_path):
     res = tuners.run_plan(back, "random", seed=0, closing_cap_s=None)
     assert [s.stage for s in res.stages] == [s.name for s in back.stages]
     assert len(res.final_gains) == 18
+
+
+def test_a_plan_with_local_boxes_and_initial_points_round_trips_through_toml(tmp_path):
+    from tuners.plans import get_plan, load_plan
+    from tuners.propose import write_plan
+
+    plan = get_plan("paper-staged-local")
+    back = load_plan(write_plan(plan, tmp_path / "local.toml"))
+    assert [s.name for s in back.stages] == [s.name for s in plan.stages]
+    for a, b in zip(plan.stages, back.stages):
+        assert b.box == a.box and b.initial_around and a.initial_around
+        np.testing.assert_array_equal(b.search_box, a.search_box)
+        assert b.search_scale == a.search_scale
+    explicit = plan.stages[0].__class__(
+        name="roll", env_id="UUVStep-roll", max_evaluations=5, initial_points=((0.1, 0.2, 0.3),)
+    )
+    rt = load_plan(write_plan(type(plan)(name="p", stages=(explicit,)), tmp_path / "p.toml"))
+    assert rt.stages[0].initial_points == ((0.1, 0.2, 0.3),)
