@@ -499,7 +499,9 @@ def _make_batch(source_key: int, measured: bool):
 
 
 # Two compiled variants: ``measured`` is a closure constant, so the plain one has no trace of the
-# noise and delay code (measured: about 15 % of an episode's time when present but unused).
+# noise and delay code. With one inlined call site each for pid_step and control_sample the
+# measured variant costs what the plain one does on a noiseless row (2.80 against 2.78 ms, 20 s
+# step, minimum of 40 alternated calls); a noisy row costs about 3.4 ms, a delayed one 2.9 ms.
 run_episode = _make_episode(SOURCE_KEY, False)
 run_batch = _make_batch(SOURCE_KEY, False)
 run_episode_measured = _make_episode(SOURCE_KEY, True)
