@@ -149,7 +149,11 @@ def run_grid(
                 while (queue and not broken) or running:
                     while queue and not broken and len(running) < workers:
                         s = queue.pop(0)
-                        running[pool.submit(run_one, s)] = s
+                        try:
+                            running[pool.submit(run_one, s)] = s
+                        except BrokenProcessPool:  # a worker died before its future said so
+                            queue.insert(0, s)  # not run yet: the fresh pool takes it
+                            broken = True
                     finished, _ = wait(running, return_when=FIRST_COMPLETED)
                     for fut in finished:
                         s = running.pop(fut)
