@@ -152,6 +152,17 @@ def test_ask_is_one_point_in_the_unit_cube_and_seeded():
     assert not np.allclose(a, c)
 
 
+def test_single_precision_screening_picks_the_points_double_precision_picks():
+    """The screened ranking (``n_rescore``) changes the cost of an iteration, not its choice."""
+
+    def trace(**opts):
+        opt = BO(context=_context(3, 40), seed=2, **opts)
+        x, _ = _run(opt, valley_beside_cliff, 40)
+        return x
+
+    np.testing.assert_allclose(trace(), trace(n_rescore=0), rtol=0, atol=1e-9)
+
+
 def test_registered_under_bo_and_checked_options():
     from tuners.optimizer import check_options
 
@@ -164,6 +175,8 @@ def test_registered_under_bo_and_checked_options():
         check_options("bo", {"warping": "rnak"})
     with pytest.raises(ValueError, match="Did you mean 'n_candidates'"):
         check_options("bo", {"n_candidate": 10})
+    with pytest.raises(ValueError, match=r"'n_rescore' parameter of BO must be an int in the range \[0, inf\)"):
+        check_options("bo", {"n_rescore": -1})
 
 
 def test_told_initial_points_and_crash_penalties_do_not_break_it():

@@ -534,3 +534,26 @@ def test_gp_bo_beats_random_search_on_a_valley_beside_a_cliff():
     rs = [_valley(drive("random", s, 40, cost_fn=_valley)[0]).min() for s in range(3)]
     assert np.mean(gp) < np.mean(rs), (gp, rs)
     assert min(gp) < 5.0  # into the valley (the plateau is at 30)
+
+
+@pytest.mark.parametrize("noise", [1e-2, 1e-4, 1e-6])
+def test_single_precision_screen_agrees_with_dense_algebra(noise):
+    """Posterior.screen (float32) against the double-precision dense posterior.
+
+    Float32 carries about 7 digits; the stated bound of 3e-4 (mean, standardised units; variance,
+    in units of s2) leaves room for the cancellation in the squared distances and for K's
+    conditioning at a noise of 1e-6, measured at up to 2.6e-4. Includes candidates 1e-4 from
+    training points, where the variance is smallest.
+    """
+    rng = np.random.default_rng(3)
+    x = rng.random((200, 3))
+    y = np.sin(6 * x).sum(1)
+    y = (y - y.mean()) / y.std()
+    ls, s2 = np.array([0.05, 0.3, 0.2]), 1.3
+    xc = np.vstack([rng.random((2500, 3)), x[:20] + 1e-4])  # more than one block of 1024
+    mu_ref, var_ref = _dense_posterior(x, y, ls, s2, noise, 0.0, xc)
+    mu, var = Posterior(x, y, ls, s2, noise).screen(xc)
+    assert mu.dtype == var.dtype == np.float64
+    np.testing.assert_allclose(mu, mu_ref, rtol=0, atol=3e-4)
+    np.testing.assert_allclose(var, np.maximum(var_ref, 0), rtol=0, atol=3e-4 * s2)
+    assert np.all(var >= 0)

@@ -18,7 +18,9 @@ What the paper's GP-BO (``gp-bo``) lacks on these landscapes, and what this back
   half-widths (``local_scales``) around the incumbent, clipped to the cube so that some land on
   its faces (the position stages' best gains have kp at its upper bound and ki near 0); this is
   what gives the fine convergence the position thresholds need (they sit within 0.5 % of the best
-  IAE found).
+  IAE found). The candidates are ranked by log EI from a single-precision posterior, and the
+  best ``n_rescore`` are scored again in double precision before the choice (the same choice,
+  about a third less time per iteration in 3-D at n = 200).
 * **Trust region in high dimension** (TuRBO-1, Eriksson et al. 2019,
   :mod:`tuners.gp.trust_region`). Rule: used when ``d > trust_region_dim`` (6 by default, so the
   18-D square and not the 3-D stages) unless ``trust_region`` forces it on or off. The
@@ -100,6 +102,12 @@ class _Options:
         Half-widths of the local boxes, unit-cube widths.
     n_polish : int
         Best candidates polished by L-BFGS-B on log EI (0: none).
+    n_rescore : int
+        Candidates are ranked by log EI from the single-precision posterior
+        (:meth:`Posterior.screen`), and the best ``n_rescore`` of them are scored again in double
+        precision, which decides the choice and the polishing starts. 0 scores every candidate in
+        double precision (slower; the same choice unless the screening's errors of about 3e-4 in
+        the mean and the variance reorder candidates beyond the first ``n_rescore``).
     face_points : bool
         Local candidates beyond a face of the cube are clipped onto it (True) or reflected back
         inside (False). Polishing reaches the faces either way when the optimum is there.
@@ -140,6 +148,7 @@ class _Options:
     n_local: int = 2000
     local_scales: tuple[float, ...] = (0.15,)
     n_polish: int = 2
+    n_rescore: int = 64
     face_points: bool = False
     refit_every: int | None = None
     trust_region: str = "auto"
@@ -174,6 +183,7 @@ class _Options:
             check_real(s, "local_scales", o, low=0.0, high=1.0, low_open=True)
         object.__setattr__(self, "local_scales", tuple(float(s) for s in self.local_scales))
         check_int(self.n_polish, "n_polish", o, low=0)
+        check_int(self.n_rescore, "n_rescore", o, low=0)
         check_bool(self.face_points, "face_points", o)
         if self.refit_every is not None:
             check_int(self.refit_every, "refit_every", o, low=1)
@@ -351,9 +361,15 @@ class BO:
         center = post.x[i_best]
         best = float(post.y[i_best])
         cand = self._candidates(post, center)
-        mu, var = post.predict(cand)
         # EI of the next observation: latent plus noise variance (the warping ties values, so
         # the fitted noise is the model's own measure of what it cannot resolve)
+        n_rescore = self.options.n_rescore
+        if 0 < n_rescore < len(cand):
+            mu, var = post.screen(cand)
+            lei = log_expected_improvement(mu, np.sqrt(var + post.noise_var), best)
+            top = np.argpartition(-lei, n_rescore - 1)[:n_rescore]
+            cand = cand[top]
+        mu, var = post.predict(cand)
         lei = log_expected_improvement(mu, np.sqrt(var + post.noise_var), best)
         order = np.argsort(-lei)
         x_best, f_best = cand[order[0]], float(lei[order[0]])
