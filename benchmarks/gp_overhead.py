@@ -10,7 +10,8 @@ maximisation and the plus rule). Backends, all in the same run:
 
 * ``gp-bo`` in both refit modes (``refit="every"``, the default, and ``"schedule"``), told the
   cost in 3-D and (``transform="log"``) the log cost in 18-D;
-* ``bo`` (skipped with a note when :mod:`tuners.backends.bo` does not import);
+* ``bo`` (skipped with a note when :mod:`tuners.backends.bo` does not import), and beside it
+  ``bo`` with ``n_rescore=0``, which scores every candidate in double precision;
 * ``botorch`` (skipped without torch and botorch);
 * Optuna's ``GPSampler`` (needs torch; greenlet for its parallel L-BFGS), told the log cost.
 
@@ -146,6 +147,15 @@ def _backends(prob: _Problem, seed: int, args) -> list[tuple[str, Callable[[], l
 
         rows.append(
             ("bo", lambda: time_optimizer(lambda: make_optimizer("bo", context=ctx, seed=seed), prob, args.iterations), "")
+        )
+        rows.append(
+            (
+                "bo (n_rescore=0: every candidate in double precision)",
+                lambda: time_optimizer(
+                    lambda: make_optimizer("bo", context=ctx, seed=seed, n_rescore=0), prob, args.iterations
+                ),
+                "",
+            )
         )
     except ImportError as exc:
         rows.append(("bo", None, f"skipped: tuners.backends.bo does not import ({exc})"))
