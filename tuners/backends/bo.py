@@ -51,7 +51,16 @@ Known limit: on the 18-D square the bottleneck is finding any gains that complet
 the unfinished episodes' costs lead a model away from them (higher kd_pitch and kd_yaw lower the
 plateau's cost, while completing gains need low ones), so no setting tried finds them much more
 often than random search does (about half the runs within 1000 evaluations); once found, the
-trust region reaches 6e21 within 10-300 more evaluations in most runs.
+trust region reaches 6e21 within 10-300 more evaluations in most runs. The cost does not reward
+progress along the path (82 % of uniform gain sets never pass the first waypoint, and among the
+unfinished the waypoints passed hardly correlate with the cost), and the runs that fail end on
+ln eTxIAE 100.2, the vehicle holding its first waypoint. Recombination was tried and not kept:
+two-point crossovers of the 10 best of 200 uniform draws complete the square about 16 times as
+often as uniform draws (``benchmarks.square_landscape``), but as trust-region candidates
+(crossovers of the run's 20 best, ranked by EI), as every second or third proposal from a pool of
+the run's best kept 0.5 apart, or after a 200-point Sobol design, they reached 6e21 in 2-3 of 10
+development runs (seeds 100-109), against 4 of 10 without: the run's best points are by then all
+in that holding state, and their pieces make no completing gain set.
 """
 
 from __future__ import annotations
