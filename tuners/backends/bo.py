@@ -56,10 +56,11 @@ progress along the path (82 % of uniform gain sets never pass the first waypoint
 unfinished the waypoints passed hardly correlate with the cost), and the runs that fail end on
 ln eTxIAE 100.2, the vehicle holding its first waypoint. Recombination was tried and not kept:
 two-point crossovers of the 10 best of 200 uniform draws complete the square about 16 times as
-often as uniform draws (``benchmarks.square_landscape``), but as trust-region candidates
-(crossovers of the run's 20 best, ranked by EI), as every second or third proposal from a pool of
-the run's best kept 0.5 apart, or after a 200-point Sobol design, they reached 6e21 in 2-3 of 10
-development runs (seeds 100-109), against 4 of 10 without: the run's best points are by then all
+often as uniform draws (``benchmarks.square_landscape``), but inside ``bo`` they reached 6e21 in
+3 of 10 development runs (seeds 100-109) as extra trust-region candidates (crossovers of the
+run's 20 best, ranked by EI), 2 of 10 as every third proposal, 2 of 10 as every second proposal
+from the run's 10 best kept 0.5 apart, and 2 of the 8 runs finished when every second proposal
+followed a 200-point Sobol design; without them, 4 of 10. The run's best points are by then all
 in that holding state, and their pieces make no completing gain set.
 """
 
