@@ -158,8 +158,9 @@ class Posterior:
     def screen(self, xc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Approximate posterior mean and latent variance at ``xc`` in single precision.
 
-        For ranking many candidates: one triangular solve ``v = L^-1 k`` (float32 BLAS, about
-        half the time of the double-precision product in :meth:`predict`) gives both the mean
+        For ranking many candidates: one triangular solve ``v = L^-1 k`` (float32 BLAS; the
+        whole screen takes about 60 % of the time of :meth:`predict` at 5,000 candidates and
+        n = 200) gives both the mean
         ``v . L^-1 (y - m)`` and the variance ``s2 - |v|^2``, a sum of squares, so the
         variance stays accurate however ill-conditioned ``K`` is (in single precision the
         ``k^T K^-1 k`` form of :meth:`predict` would lose it). Measured at n = 200 in 3-D with
