@@ -55,8 +55,8 @@ trust region reaches 6e21 within 10-300 more evaluations in most runs. The cost 
 progress along the path (82 % of uniform gain sets never pass the first waypoint, and among the
 unfinished the waypoints passed hardly correlate with the cost), and the runs that fail end on
 ln eTxIAE 100.2, the vehicle holding its first waypoint. Recombination was tried and not kept:
-two-point crossovers of the 10 best of 200 uniform draws complete the square about 16 times as
-often as uniform draws (``benchmarks.square_landscape``), but inside ``bo`` they reached 6e21 in
+two-point crossovers of the 10 best of 200 uniform draws complete the square about 12 times as
+often as uniform draws (0.82 % against 0.067 %, ``benchmarks.square_landscape``), but inside ``bo`` they reached 6e21 in
 3 of 10 development runs (seeds 100-109) as extra trust-region candidates (crossovers of the
 run's 20 best, ranked by EI), 2 of 10 as every third proposal, 2 of 10 as every second proposal
 from the run's 10 best kept 0.5 apart, and 2 of the 8 runs finished when every second proposal
