@@ -161,6 +161,9 @@ def _has_visible_unstable_mode_abc(a: np.ndarray, b: np.ndarray, c: np.ndarray, 
     for k in np.flatnonzero((lam.real >= -1e-9) & (lam.real <= 1e-6)):
         v = right[:, k]
         w = left[k]
+        # the test is scale-free; near-defective modes (repeated integrator poles) give left
+        # eigenvectors with huge entries, so scale w to a largest entry of 1 before any norm
+        w = w / max(float(np.max(np.abs(w))), np.finfo(float).tiny)
         seen = np.linalg.norm(c @ v) > tol * np.linalg.norm(v) * max(np.linalg.norm(c), 1.0)
         reached = np.linalg.norm(w @ b) > tol * np.linalg.norm(w) * max(np.linalg.norm(b), 1.0)
         if seen and reached:
