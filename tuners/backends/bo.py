@@ -61,7 +61,7 @@ often as uniform draws (0.82 % against 0.067 %, ``benchmarks.square_landscape``)
 run's 20 best, ranked by EI), 2 of 10 as every third proposal, 2 of 10 as every second proposal
 from the run's 10 best kept 0.5 apart, and 2 of the 8 runs finished when every second proposal
 followed a 200-point Sobol design; without them, 4 of 10. The run's best points are by then all
-in that holding state, and their pieces make no completing gain set.
+in that holding state, and in the failed runs no crossover of them completed.
 """
 
 from __future__ import annotations
