@@ -9,6 +9,7 @@ and in standardised objective units.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -46,6 +47,36 @@ def _matern_from_sqdist(d2: np.ndarray, signal_var: float) -> np.ndarray:
     k *= e
     k *= signal_var
     return k
+
+
+def _augmented_rows(x: np.ndarray, length_scale: np.ndarray, *, candidates: bool, dtype=float) -> np.ndarray:
+    """Rows whose products give ``5 r^2``: ``[-2c, |c|^2, 1]`` for candidates and ``[b, 1, |b|^2]``
+    for training points, with ``c, b = sqrt5 x / l``; shape (len(x), d + 2)."""
+    c5 = x * (_SQRT5 / length_scale)
+    out = np.empty((len(x), c5.shape[1] + 2), dtype=dtype)
+    sq = (c5 * c5).sum(1)
+    if candidates:
+        np.multiply(c5, -2.0, out=out[:, :-2])
+        out[:, -2], out[:, -1] = sq, 1.0
+    else:
+        out[:, :-2] = c5
+        out[:, -2], out[:, -1] = 1.0, sq
+    return out
+
+
+def _unit_matern_inplace(t: np.ndarray, e: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Matern 5/2 over the signal variance, ``(1 + t (1 + t / 3)) exp(-t)`` with ``t = sqrt5 r``,
+    from ``5 r^2`` in ``t``; ``t`` and ``e`` are overwritten, the result is written into ``p``."""
+    np.maximum(t, 0.0, out=t)
+    np.sqrt(t, out=t)
+    np.negative(t, out=e)
+    np.exp(e, out=e)
+    np.multiply(t, 1.0 / 3.0, out=p)
+    p += 1.0
+    p *= t
+    p += 1.0
+    p *= e
+    return p
 
 
 def matern52(x1: np.ndarray, x2: np.ndarray, length_scale: np.ndarray, signal_var: float) -> np.ndarray:
@@ -101,8 +132,7 @@ class Posterior:
         self._xs = self.x / self.length_scale
         # for predict: augmented training rows [b, 1, |b|^2] (b = sqrt5 x / l), transposed, and
         # the weights with the signal variance folded in (predict works with k / s2)
-        b5 = self.x * (_SQRT5 / self.length_scale)
-        self._aug_t = np.ascontiguousarray(np.hstack([b5, np.ones((len(b5), 1)), (b5 * b5).sum(1)[:, None]]).T)
+        self._aug_t = np.ascontiguousarray(_augmented_rows(self.x, self.length_scale, candidates=False).T)
         self._alpha_s = self.signal_var * self._alpha
         self._kinv_s = (self.signal_var * self.signal_var) * self._kinv
 
@@ -123,28 +153,16 @@ class Posterior:
         s2 = self.signal_var
         mu = np.empty(m)
         var = np.empty(m) if return_var else None
-        c5 = xc * (_SQRT5 / self.length_scale)
-        aug = np.empty((m, c5.shape[1] + 2))
-        np.multiply(c5, -2.0, out=aug[:, :-2])
-        aug[:, -2] = (c5 * c5).sum(1)
-        aug[:, -1] = 1.0
+        aug = _augmented_rows(xc, self.length_scale, candidates=True)
         nb = self._aug_t.shape[1]
         t, e, p = (np.empty((min(m, _BLOCK), nb)) for _ in range(3))
         q = np.empty((min(m, _BLOCK), nb)) if var is not None else None
         for start in range(0, m, _BLOCK):
             stop = min(m, start + _BLOCK)
             b = stop - start
-            tt, ee, pp = t[:b], e[:b], p[:b]
+            tt, pp = t[:b], p[:b]
             np.matmul(aug[start:stop], self._aug_t, out=tt)  # 5 r^2
-            np.maximum(tt, 0.0, out=tt)
-            np.sqrt(tt, out=tt)  # t = sqrt5 r
-            np.negative(tt, out=ee)
-            np.exp(ee, out=ee)
-            np.multiply(tt, 1.0 / 3.0, out=pp)  # k / s2 = (1 + t (1 + t / 3)) exp(-t)
-            pp += 1.0
-            pp *= tt
-            pp += 1.0
-            pp *= ee
+            _unit_matern_inplace(tt, e[:b], pp)  # k / s2
             mu[start:stop] = pp @ self._alpha_s
             if var is not None:
                 qq = q[:b]
@@ -154,6 +172,12 @@ class Posterior:
         if var is not None:
             np.maximum(var, 0.0, out=var)
         return mu, var
+
+    @functools.cached_property
+    def _screen_factors(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """float32 Cholesky factor (Fortran order), training rows and ``L^-1 (y - m)`` for :meth:`screen`."""
+        w = solve_triangular(self._chol, self.y - self.mean, lower=True, check_finite=False)
+        return np.asfortranarray(self._chol, dtype=np.float32), self._aug_t.astype(np.float32), w.astype(np.float32)
 
     def screen(self, xc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Approximate posterior mean and latent variance at ``xc`` in single precision.
@@ -167,44 +191,26 @@ class Posterior:
         noise 1e-2 to 1e-6: absolute errors of at most 3e-4 in the mean (standardised units)
         and 3e-4 s2 in the variance. Decide between the best candidates with :meth:`predict`.
         """
-        if not hasattr(self, "_chol32"):
-            self._chol32 = np.asfortranarray(self._chol, dtype=np.float32)
-            self._w = solve_triangular(self._chol, self.y - self.mean, lower=True, check_finite=False)
-            self._aug_t32 = self._aug_t.astype(np.float32)
-            self._w32 = self._w.astype(np.float32)
+        chol32, aug_t32, w32 = self._screen_factors
         m = xc.shape[0]
         s2 = self.signal_var
-        c5 = xc * (_SQRT5 / self.length_scale)
-        aug = np.empty((c5.shape[1] + 2, m), dtype=np.float32)
-        aug[:-2] = -2.0 * c5.T
-        aug[-2] = (c5 * c5).sum(1)
-        aug[-1] = 1.0
+        aug = np.ascontiguousarray(_augmented_rows(xc, self.length_scale, candidates=True, dtype=np.float32).T)
         # every (n, b) block below is C-ordered, i.e. its (b, n) transpose is Fortran-ordered,
         # which is what BLAS takes without a copy; blocks of candidates keep it in cache
         mu = np.empty(m)
         var = np.empty(m)
-        nb = self._aug_t32.shape[1]
+        nb = aug_t32.shape[1]
         blk = min(m, _SCREEN_BLOCK)
-        t, e, p = (np.empty((nb, blk), dtype=np.float32) for _ in range(3))
-        a_t = self._aug_t32.T
+        bufs = [np.empty(nb * blk, dtype=np.float32) for _ in range(3)]
+        a_t = aug_t32.T
         for start in range(0, m, blk):
             stop = min(m, start + blk)
             b = stop - start
-            tt, ee, pp = t[:, :b], e[:, :b], p[:, :b]
-            if b < blk:  # the last, partial block: fresh contiguous arrays
-                tt, ee, pp = (np.empty((nb, b), dtype=np.float32) for _ in range(3))
+            tt, ee, pp = (u[: nb * b].reshape(nb, b) for u in bufs)  # contiguous for any b
             np.matmul(a_t, aug[:, start:stop], out=tt)  # 5 r^2
-            np.maximum(tt, 0.0, out=tt)
-            np.sqrt(tt, out=tt)  # t = sqrt5 r
-            np.negative(tt, out=ee)
-            np.exp(ee, out=ee)
-            np.multiply(tt, np.float32(1.0 / 3.0), out=pp)  # k / s2 = (1 + t (1 + t / 3)) exp(-t)
-            pp += 1.0
-            pp *= tt
-            pp += 1.0
-            pp *= ee
-            v = blas.strsm(1.0, self._chol32, pp.T, side=1, lower=1, trans_a=1, overwrite_b=1)  # (k / s2) L^-T
-            mu[start:stop] = v @ self._w32
+            _unit_matern_inplace(tt, ee, pp)  # k / s2
+            v = blas.strsm(1.0, chol32, pp.T, side=1, lower=1, trans_a=1, overwrite_b=1)  # (k / s2) L^-T
+            mu[start:stop] = v @ w32
             var[start:stop] = np.einsum("ij,ij->i", v, v)
         mu *= s2
         mu += self.mean
