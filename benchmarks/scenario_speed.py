@@ -129,7 +129,12 @@ def run(n: int = 64, repeats: int = 15, scenarios: str = "all", seed: int = 0) -
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.scenario_speed", description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=64, help="scenarios in the set (default 64)")
-    parser.add_argument("--repeats", type=int, default=15, help="interleaved rounds: 4 single calls, one scenario batch, one plain batch (default 15)")
+    parser.add_argument(
+        "--repeats",
+        type=int,
+        default=15,
+        help="interleaved rounds: 4 single calls, one scenario batch, one plain batch (default 15)",
+    )
     parser.add_argument("--scenarios", default="all", help="the named set (default 'all')")
     parser.add_argument("--out", type=Path, default=None, help="also write the figures to this JSON file")
     args = parser.parse_args(argv)

@@ -20,7 +20,16 @@ Run ``python -m benchmarks.square_landscape [--n 6000] [--seed 5] [--out FILE.js
   of 200, and two-point crossovers of each block's 10 best (a contiguous, cyclic run of the
   18 gains from one parent, the rest from another, as in Nevergrad's TwoPointsDE) are flown;
   the fraction that completes, with its Wilson interval, says how much of a completing gain set
-  the best unfinished ones already hold in pieces.
+  the best unfinished ones already hold in pieces;
+* a cliff probe (``--cliff`` points; 0 skips it): the best unfinished draws are flown again with
+  a trail, and their mean absolute error per axis over the last second before the cap is
+  printed (what an unfinished episode's cost measures). Each is then flown along one gain
+  (``--cliff-gain``, ki_z by default: the heave integrator that removes the depth offset which
+  blocks the first waypoint switch) from its own value up to the top of the box. The probe
+  counts the points at which raising that gain first makes the vehicle pass a waypoint before
+  the cap, how many of those passes *raise* ln eTxIAE above the point's own (a cliff: the
+  cheapest unfinished episodes are those whose first switch would come just after the cap),
+  and how many slices complete the square at any value.
 
 This is the measurement behind the README's account of why every optimiser finds the
 simultaneous plan hard; it involves no optimiser.
@@ -56,14 +65,125 @@ def two_point_crossovers(pool: np.ndarray, n: int, rng: np.random.Generator) -> 
     return np.where(pos < length[:, None], pool[b], pool[a])
 
 
-def run(n: int = 6000, seed: int = 5, chunk: int = 500, children: int = 300) -> dict:
-    """Sample, fly and summarise (see the module docstring)."""
+def _square_task():
+    """The ``paper-simultaneous`` stage's own task (the tuning square, 100 s cap)."""
     import gymnasium as gym
 
     import uuv_envs  # noqa: F401 - registers the environments
 
     stage = get_plan("paper-simultaneous").stages[0]
-    task = gym.make(stage.env_id, **stage.env_kwargs).unwrapped.task  # the stage's own task
+    return gym.make(stage.env_id, **stage.env_kwargs).unwrapped.task
+
+
+def run_bests(root: str | Path, optimizer: str, plan: str = "paper-simultaneous") -> tuple[np.ndarray, dict]:
+    """The runs of ``optimizer`` on ``plan`` in the ``uuv-bench`` records under ``root``.
+
+    Returns
+    -------
+    points : ndarray, shape (k, 18)
+        Unit-box gains of the best evaluation of every run whose best did not complete the
+        square, sorted by seed.
+    counts : dict
+        ``runs``, ``runs_with_a_completer`` (runs that flew at least one completing gain set) and
+        ``unfinished`` (k).
+    """
+    from benchmarks.store import RecordStore
+
+    lo, hi = SEARCH_BOX[:, 0], SEARCH_BOX[:, 1]
+    rows, runs, found = [], 0, 0
+    for rec in RecordStore(root).scan(quarantine=False).records:
+        spec = rec.record["spec"]
+        if rec.result is None or spec["plan"] != plan or spec["optimizer"] != optimizer:
+            continue
+        stage = rec.result.stages[0]
+        runs += 1
+        found += any(e.completed for e in stage.evaluations)
+        best = stage.evaluations[stage.best_index]
+        if not best.completed:
+            rows.append((spec["seed"], (np.asarray(best.gains, float) - lo) / (hi - lo)))
+    if not runs:
+        raise ValueError(f"No run of {optimizer!r} on {plan!r} among the records under {str(root)!r}.")
+    points = np.array([r for _, r in sorted(rows, key=lambda t: t[0])]).reshape(-1, 18)
+    return points, {"runs": runs, "runs_with_a_completer": found, "unfinished": len(rows)}
+
+
+#: Window over which the depth sink of the first transit is measured, s.
+SINK_WINDOW_S = 10.0
+
+
+def _trail_stats(points: np.ndarray, task) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Fly ``points`` (unit box) with a trail: ln eTxIAE, waypoints passed, the mean absolute
+    error per axis over the last second, and the peak |z error| over the first
+    :data:`SINK_WINDOW_S` seconds (the depth sink of the first transit, m)."""
+    from uuv_envs import simulate
+
+    lo, hi = SEARCH_BOX[:, 0], SEARCH_BOX[:, 1]
+    k = len(points)
+    lc, wp, final_err, sink = np.empty(k), np.empty(k, int), np.empty((k, 6)), np.empty(k)
+    for i, p in enumerate(points):
+        ep = simulate(lo + (hi - lo) * p, task, record_trail=True)
+        lc[i], wp[i] = ep.log_cost, ep.waypoints_reached
+        tr = ep.trail
+        err = np.abs(tr.reference - tr.measurement)
+        final_err[i] = err[tr.t_s > tr.t_s[-1] - 1.0].mean(axis=0)
+        sink[i] = err[tr.t_s <= SINK_WINDOW_S, 2].max()
+    return lc, wp, final_err, sink
+
+
+def cliff_probe(points: np.ndarray, task, *, gain: str = "ki_z", steps: int = 10) -> dict:
+    """The cliff probe of the module docstring on ``points`` (unit-box gains, shape (k, 18))."""
+    lo, hi = SEARCH_BOX[:, 0], SEARCH_BOX[:, 1]
+    j = GAIN_LABELS.index(gain)
+    points = np.atleast_2d(np.asarray(points, float))
+    k = len(points)
+    own_lc, own_wp, final_err, sink = _trail_stats(points, task)
+    grid = np.stack([points] * steps, axis=1)  # (k, steps, 18)
+    grid[:, :, j] = points[:, j][:, None] + (1.0 - points[:, j])[:, None] * np.arange(1, steps + 1)[None, :] / steps
+    b = simulate_batch(lo + (hi - lo) * grid.reshape(-1, 18), task)
+    s_lc = np.asarray(b.log_cost).reshape(k, steps)
+    s_wp = np.asarray(b.waypoints_reached).reshape(k, steps)
+    s_done = np.asarray(b.completed).reshape(k, steps)
+    passes = s_wp > own_wp[:, None]
+    has_pass = passes.any(axis=1)
+    first = np.argmax(passes, axis=1)  # index of the first slice value that passes a waypoint
+    with_own = np.hstack([own_lc[:, None], s_lc])  # column 0: the point itself (passes none)
+    col = np.arange(steps + 1)[None, :]
+    before = np.where(col <= first[:, None], with_own, np.inf)  # the point and the slice before the pass
+    pre_min = before.min(axis=1)
+    at_pass = s_lc[np.arange(k), first]
+    cliff = has_pass & (at_pass > pre_min)
+    # the slice's cheapest value (the point included) is the last one before the first pass
+    edge = has_pass & (np.argmin(with_own, axis=1) == first)
+    return {
+        "points": int(k),
+        "gain": gain,
+        "steps": int(steps),
+        "own_log_costs": own_lc.round(3).tolist(),
+        "final_second_abs_error": {
+            "axes": ["x_m", "y_m", "z_m", "roll_deg", "pitch_deg", "yaw_deg"],
+            "median": np.median(final_err, axis=0).round(3).tolist(),
+            "min": final_err.min(axis=0).round(3).tolist(),
+            "max": final_err.max(axis=0).round(3).tolist(),
+        },
+        "own_waypoints_passed": own_wp.tolist(),
+        "sink_m": sink.round(3).tolist(),
+        "raising_passes_a_waypoint": int(has_pass.sum()),
+        "first_pass_raises_cost": int(cliff.sum()),
+        "first_pass_cost_jump_median": float(np.median((at_pass - pre_min)[has_pass])) if has_pass.any() else math.nan,
+        "cheapest_just_before_first_pass": int(edge.sum()),
+        "slices_that_complete": int(s_done.any(axis=1).sum()),
+        "max_waypoints_on_slice": s_wp.max(axis=1).tolist(),
+        "slice_values": grid[:, :, j].round(4).tolist(),
+        "slice_log_costs": s_lc.round(3).tolist(),
+        "slice_waypoints": s_wp.tolist(),
+    }
+
+
+def run(
+    n: int = 6000, seed: int = 5, chunk: int = 500, children: int = 300, cliff: int = 20, cliff_gain: str = "ki_z"
+) -> dict:
+    """Sample, fly and summarise (see the module docstring)."""
+    task = _square_task()
     lo, hi = SEARCH_BOX[:, 0], SEARCH_BOX[:, 1]
     u = np.random.default_rng(seed).random((n, 18))
     lc, done, wp = np.empty(n), np.empty(n, bool), np.empty(n, int)
@@ -103,6 +223,11 @@ def run(n: int = 6000, seed: int = 5, chunk: int = 500, children: int = 300) -> 
             "blocks_with_a_completer": int(sum(c > 0 for c in per_block)),
             "completed_per_block": per_block,
         }
+    completing_sink = _trail_stats(u[done], task)[3].round(3).tolist() if k else []
+    cliff_res = None
+    if cliff:
+        rest = np.flatnonzero(~done)
+        cliff_res = cliff_probe(u[rest[np.argsort(lc[rest], kind="stable")[:cliff]]], task, gain=cliff_gain)
     return {
         "n": n,
         "seed": seed,
@@ -116,12 +241,32 @@ def run(n: int = 6000, seed: int = 5, chunk: int = 500, children: int = 300) -> 
             zip(("0", "0.01", "0.1", "0.5", "0.9", "1"), np.quantile(lc[rest], [0, 0.01, 0.1, 0.5, 0.9, 1]).round(3).tolist())
         ),
         "completing_log_costs": np.sort(lc[done]).round(2).tolist(),
+        "completing_sink_m": completing_sink,
         "gains": rows,
         "waypoints_passed_counts": np.bincount(wp, minlength=9).tolist(),
         "spearman_waypoints_ln_cost_unfinished": float(spearmanr(wp[rest], lc[rest]).statistic),
         "recombination_probe": probe,
+        "cliff_probe": cliff_res,
         "provenance": provenance(),
     }
+
+
+def _print_cliff(cl: dict, what: str) -> None:
+    fe = cl["final_second_abs_error"]
+    print(f"cliff probe: {what} (ln eTxIAE {min(cl['own_log_costs']):.2f} to {max(cl['own_log_costs']):.2f})")
+    print(f"  waypoints they pass: {cl['own_waypoints_passed']}")
+    print(f"  peak |z error| in the first {SINK_WINDOW_S:g} s (m): {cl['sink_m']}")
+    print("  mean |error| over the last second, median [min, max] per axis:")
+    for name, m, lo_, hi_ in zip(fe["axes"], fe["median"], fe["min"], fe["max"]):
+        print(f"    {name:9s} {m:.3f} [{lo_:.3f}, {hi_:.3f}]")
+    print(
+        f"  raising {cl['gain']} to the top of the box in {cl['steps']} steps: a waypoint is passed before the cap "
+        f"for {cl['raising_passes_a_waypoint']} of {cl['points']}; that first pass raises ln eTxIAE above the "
+        f"cheapest value before it for {cl['first_pass_raises_cost']} (median jump "
+        f"{cl['first_pass_cost_jump_median']:+.2f}); the slice's cheapest value is the last one before the pass "
+        f"for {cl['cheapest_just_before_first_pass']}; "
+        f"the square completed on {cl['slices_that_complete']} slices; most waypoints on a slice: {cl['max_waypoints_on_slice']}"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -129,13 +274,40 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--n", type=int, default=6000, help="gain sets (default 6000)")
     ap.add_argument("--seed", type=int, default=5)
     ap.add_argument("--children", type=int, default=300, help="crossover children per block of 200 (0 skips the probe)")
+    ap.add_argument("--cliff", type=int, default=20, help="best unfinished draws in the cliff probe (0 skips it)")
+    ap.add_argument("--cliff-gain", default="ki_z", choices=GAIN_LABELS, help="gain raised in the cliff probe")
+    ap.add_argument(
+        "--cliff-records",
+        type=Path,
+        default=None,
+        help="instead of sampling, run the cliff probe on the best points of the unfinished runs in these uuv-bench records",
+    )
+    ap.add_argument("--cliff-optimizer", default="bo", help="optimizer of the runs taken by --cliff-records (default bo)")
     ap.add_argument("--out", type=Path, default=None, help="also write the figures to this JSON file")
     a = ap.parse_args(argv)
     if a.n < 1:
         ap.error(f"--n must be at least 1, got {a.n}")
     if a.children < 0:
         ap.error(f"--children must be at least 0, got {a.children}")
-    r = run(a.n, a.seed, children=a.children)
+    if a.cliff < 0:
+        ap.error(f"--cliff must be at least 0, got {a.cliff}")
+    if a.cliff_records is not None:
+        try:
+            points, counts = run_bests(a.cliff_records, a.cliff_optimizer)
+        except ValueError as exc:
+            ap.error(str(exc))
+        print(
+            f"{a.cliff_optimizer} on paper-simultaneous in {a.cliff_records}: {counts['runs']} runs, "
+            f"{counts['runs_with_a_completer']} flew at least one completing gain set, "
+            f"{counts['unfinished']} ended without completing"
+        )
+        cl = cliff_probe(points, _square_task(), gain=a.cliff_gain) if len(points) else None
+        if cl:
+            _print_cliff(cl, f"the best points of the {cl['points']} unfinished runs")
+        if a.out:
+            a.out.write_text(json.dumps({"runs": counts, "cliff_probe": cl, "provenance": provenance()}, indent=1))
+        return 0
+    r = run(a.n, a.seed, children=a.children, cliff=a.cliff, cliff_gain=a.cliff_gain)
     lo_c, hi_c = r["completed_interval"]
     print(f"{r['n']} uniform gain sets in the paper's box, square with a {r['cap_s']:g} s cap (seed {r['seed']})")
     print(f"completed: {r['completed']} ({r['completed'] / r['n']:.4%}, Wilson 95 % [{lo_c:.4%}, {hi_c:.4%}])")
@@ -144,6 +316,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"chance that 1000 random evaluations find one completing gain set: {r['p_random_finds_one_in_1000']:.2f}")
     print(f"ln eTxIAE of the unfinished, quantiles: {r['unfinished_log_cost_quantiles']}")
     print(f"ln eTxIAE of the completing: {r['completing_log_costs']}")
+    print(f"peak |z error| in the first {SINK_WINDOW_S:g} s of the completing (depth sink, m): {r['completing_sink_m']}")
     print("gain       Spearman(gain, ln cost | unfinished)   completing range (unit box)")
     for row in r["gains"]:
         a_, b_ = row["completing_unit_range"]
@@ -158,6 +331,8 @@ def main(argv: list[str] | None = None) -> int:
             f"{pr['blocks'] * pr['children_per_block']} complete ({pr['completed_fraction']:.3%}, Wilson 95 % "
             f"[{lo_p:.3%}, {hi_p:.3%}]); blocks with a completer: {pr['blocks_with_a_completer']} of {pr['blocks']}"
         )
+    if r["cliff_probe"]:
+        _print_cliff(r["cliff_probe"], f"the {r['cliff_probe']['points']} best unfinished draws")
     if a.out:
         a.out.write_text(json.dumps(r, indent=1))
     return 0

@@ -61,7 +61,13 @@ often as uniform draws (0.82 % against 0.067 %, ``benchmarks.square_landscape``)
 run's 20 best, ranked by EI), 2 of 10 as every third proposal, 2 of 10 as every second proposal
 from the run's 10 best kept 0.5 apart, and 2 of the 8 runs finished when every second proposal
 followed a 200-point Sobol design; without them, 4 of 10. The run's best points are by then all
-in that holding state, and in the failed runs no crossover of them completed.
+in that holding state, and in the failed runs no crossover of them completed. Why they end
+there (the cliff probe of ``benchmarks.square_landscape``): the cheapest unfinished episodes
+hold the first waypoint with the depth error at the 0.2 switching radius at the cap; raising
+the heave integrator passes the waypoint earlier and raises the cost (in 50 of the 55
+unfinished runs of the eight optimisers of the 0.2 grid; the other 5 pass none), so the cost leads
+every method to that edge, not to the completing gains, which avoid the first transit's depth
+sink instead.
 """
 
 from __future__ import annotations

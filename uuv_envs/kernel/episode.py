@@ -29,7 +29,6 @@ from uuv_envs.kernel.control import control_sample, pid_step
 from uuv_envs.kernel.guidance import dense_event, weighted_distance
 from uuv_envs.kernel.integration import generalised_force, plant_step
 from uuv_envs.kernel.kinematics import outputs
-from uuv_envs.kernel.noise import seed_state, standard_normals
 from uuv_envs.kernel.layout import (
     ABORT_POLL,
     JIT,
@@ -78,6 +77,7 @@ from uuv_envs.kernel.layout import (
     T_W,
     X_THRUST,
 )
+from uuv_envs.kernel.noise import seed_state, standard_normals
 
 __all__ = ["run_episode", "run_batch", "run_episode_measured", "run_batch_measured", "source_key", "SOURCE_KEY"]
 
