@@ -38,6 +38,16 @@ for ranks; local candidates clipped onto the faces gave attitude gains with ki e
 its bound, after which fewer position thresholds were reachable (22 against 26 of 36 stage
 thresholds over six paper-staged runs).
 
+Input warping was tried and not kept: a Kumaraswamy warp per gain (identity, or u^0.5 or
+u^0.25 stretching the low end where the attitude valleys lie), chosen coordinate by
+coordinate by the fitted log posterior with a margin of 3 nats and candidates drawn in the
+gains' own coordinates. On development seeds 100-119 it reached all 60 attitude thresholds
+(default 58); on the held-out seeds 200-219 it changed the attitude medians by -13 % (roll),
+-5 % (pitch) and -2 % (yaw) with the same hits, but reached 15 position thresholds of 72 in
+paper-staged seeds 200-223 against the default's 20 (closing median 44.19 against 45.31). A
+stretch towards the upper bound (u -> 1 - (1 - u)^0.5) made roll settle on the kd = 1 edge
+of the plateau in 2 of 20 seeds.
+
 Trust-region restarts (``tr_restart``): TuRBO-1 restarts a collapsed region from a fresh design
 and forgets the old data; keeping the incumbent instead (the 0.2.0 rule) left runs on the
 unfinished plateau of the square for the whole budget (ties at ln eTxIAE 100.2: the vehicle held
