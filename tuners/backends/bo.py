@@ -38,6 +38,15 @@ for ranks; local candidates clipped onto the faces gave attitude gains with ki e
 its bound, after which fewer position thresholds were reachable (22 against 26 of 36 stage
 thresholds over six paper-staged runs).
 
+A global explorer for stagnant runs was tried and not kept: when a trust-region life collapsed
+without improving the run's best, the proposals came from the paper's GP-BO (``gp-bo``, EI-plus
+on the raw cost, which finds completing square gains in 9 of its 10 grid runs but does not
+converge on them), told every point, until one landed 1.0 in log cost below the stagnated best,
+and a new life then started around it over the run's data. It reached 6e21 in 11 of 20 runs on
+seeds 100-119 and in 7 of 20 on the held-out seeds 200-219, against the default's 7 and 6
+(18 of 40 against 13 of 40, within the noise of 40 runs); starting the explorer after the first
+life instead reached 5 of 20 on seeds 100-119.
+
 Input warping was tried and not kept: a Kumaraswamy warp per gain (identity, or u^0.5 or
 u^0.25 stretching the low end where the attitude valleys lie), chosen coordinate by
 coordinate by the fitted log posterior with a margin of 3 nats and candidates drawn in the
