@@ -43,9 +43,9 @@ without improving the run's best, the proposals came from the paper's GP-BO (``g
 on the raw cost, which finds completing square gains in 9 of its 10 grid runs but does not
 converge on them), told every point, until one landed 1.0 in log cost below the stagnated best,
 and a new life then started around it over the run's data. It reached 6e21 in 11 of 20 runs on
-seeds 100-119 and in 7 of 20 on the held-out seeds 200-219, against the default's 7 and 6
-(18 of 40 against 13 of 40, within the noise of 40 runs); starting the explorer after the first
-life instead reached 5 of 20 on seeds 100-119.
+seeds 100-119 and in 7 of 20 on the held-out seeds 200-219, against the default's 4 and 6
+(18 of 40 against 10 of 40, Fisher exact p = 0.10; the held-out half alone shows no gain);
+starting the explorer after the first life instead reached 5 of 20 on seeds 100-119.
 
 Input warping was tried and not kept: a Kumaraswamy warp per gain (identity, or u^0.5 or
 u^0.25 stretching the low end where the attitude valleys lie), chosen coordinate by
@@ -70,7 +70,8 @@ Known limit: on the 18-D square the bottleneck is finding any gains that complet
 the unfinished episodes' costs lead a model away from them (higher kd_pitch and kd_yaw lower the
 plateau's cost, while completing gains need low ones), so no setting tried finds them much more
 often than random search does (about half the runs within 1000 evaluations); once found, the
-trust region reaches 6e21 within 10-300 more evaluations in most runs. The cost does not reward
+trust region reached 6e21 in 3 of 3 runs of the 0.2 grid (106-457 more evaluations) and in 4 of
+8 on seeds 100-119. The cost does not reward
 progress along the path (82 % of uniform gain sets never pass the first waypoint, and among the
 unfinished the waypoints passed hardly correlate with the cost), and the runs that fail end on
 ln eTxIAE 100.2, the vehicle holding its first waypoint. Recombination was tried and not kept:
