@@ -31,6 +31,11 @@ Run ``python -m benchmarks.square_landscape [--n 6000] [--seed 5] [--out FILE.js
   cheapest unfinished episodes are those whose first switch would come just after the cap),
   and how many slices complete the square at any value.
 
+``python -m benchmarks.square_landscape --cliff-records DIR [--cliff-optimizer bo]`` skips the
+sampling: it reads the ``uuv-bench`` records under ``DIR`` (a grid's ``--out`` folder), counts
+that optimiser's paper-simultaneous runs that flew at least one completing gain set, and runs the
+cliff probe on the best points of its runs that never completed the square.
+
 This is the measurement behind the README's account of why every optimiser finds the
 simultaneous plan hard; it involves no optimiser.
 """
