@@ -54,8 +54,12 @@ from benchmarks.provenance import provenance
 from benchmarks.stats import wilson_interval
 from tuners.paper import PATH_THRESHOLD
 from tuners.plans import get_plan
+from tuners.space import SearchSpace
 from uuv_envs import SEARCH_BOX, simulate_batch
 from uuv_envs.gains import GAIN_LABELS
+
+#: The paper's 18-D box; the draws and probes work in its unit cube.
+_SPACE = SearchSpace.from_box(GAIN_LABELS, SEARCH_BOX)
 
 
 def two_point_crossovers(pool: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -94,7 +98,6 @@ def run_bests(root: str | Path, optimizer: str, plan: str = "paper-simultaneous"
     """
     from benchmarks.store import RecordStore
 
-    lo, hi = SEARCH_BOX[:, 0], SEARCH_BOX[:, 1]
     rows, runs, found = [], 0, 0
     for rec in RecordStore(root).scan(quarantine=False).records:
         spec = rec.record["spec"]
@@ -105,7 +108,7 @@ def run_bests(root: str | Path, optimizer: str, plan: str = "paper-simultaneous"
         found += any(e.completed for e in stage.evaluations)
         best = stage.evaluations[stage.best_index]
         if not best.completed:
-            rows.append((spec["seed"], (np.asarray(best.gains, float) - lo) / (hi - lo)))
+            rows.append((spec["seed"], _SPACE.to_unit(best.gains)))
     if not runs:
         raise ValueError(f"No run of {optimizer!r} on {plan!r} among the records under {str(root)!r}.")
     points = np.array([r for _, r in sorted(rows, key=lambda t: t[0])]).reshape(-1, 18)
@@ -122,11 +125,10 @@ def _trail_stats(points: np.ndarray, task) -> tuple[np.ndarray, np.ndarray, np.n
     :data:`SINK_WINDOW_S` seconds (the depth sink of the first transit, m)."""
     from uuv_envs import simulate
 
-    lo, hi = SEARCH_BOX[:, 0], SEARCH_BOX[:, 1]
     k = len(points)
     lc, wp, final_err, sink = np.empty(k), np.empty(k, int), np.empty((k, 6)), np.empty(k)
     for i, p in enumerate(points):
-        ep = simulate(lo + (hi - lo) * p, task, record_trail=True)
+        ep = simulate(_SPACE.to_physical(p), task, record_trail=True)
         lc[i], wp[i] = ep.log_cost, ep.waypoints_reached
         tr = ep.trail
         err = np.abs(tr.reference - tr.measurement)
@@ -137,21 +139,20 @@ def _trail_stats(points: np.ndarray, task) -> tuple[np.ndarray, np.ndarray, np.n
 
 def cliff_probe(points: np.ndarray, task, *, gain: str = "ki_z", steps: int = 10) -> dict:
     """The cliff probe of the module docstring on ``points`` (unit-box gains, shape (k, 18))."""
-    lo, hi = SEARCH_BOX[:, 0], SEARCH_BOX[:, 1]
     j = GAIN_LABELS.index(gain)
     points = np.atleast_2d(np.asarray(points, float))
     k = len(points)
     own_lc, own_wp, final_err, sink = _trail_stats(points, task)
     grid = np.stack([points] * steps, axis=1)  # (k, steps, 18)
     grid[:, :, j] = points[:, j][:, None] + (1.0 - points[:, j])[:, None] * np.arange(1, steps + 1)[None, :] / steps
-    b = simulate_batch(lo + (hi - lo) * grid.reshape(-1, 18), task)
+    b = simulate_batch(_SPACE.to_physical(grid.reshape(-1, 18)), task)
     s_lc = np.asarray(b.log_cost).reshape(k, steps)
     s_wp = np.asarray(b.waypoints_reached).reshape(k, steps)
     s_done = np.asarray(b.completed).reshape(k, steps)
     passes = s_wp > own_wp[:, None]
     has_pass = passes.any(axis=1)
     first = np.argmax(passes, axis=1)  # index of the first slice value that passes a waypoint
-    with_own = np.hstack([own_lc[:, None], s_lc])  # column 0: the point itself (passes none)
+    with_own = np.hstack([own_lc[:, None], s_lc])  # column 0: the point itself
     col = np.arange(steps + 1)[None, :]
     before = np.where(col <= first[:, None], with_own, np.inf)  # the point and the slice before the pass
     pre_min = before.min(axis=1)
@@ -189,11 +190,10 @@ def run(
 ) -> dict:
     """Sample, fly and summarise (see the module docstring)."""
     task = _square_task()
-    lo, hi = SEARCH_BOX[:, 0], SEARCH_BOX[:, 1]
     u = np.random.default_rng(seed).random((n, 18))
     lc, done, wp = np.empty(n), np.empty(n, bool), np.empty(n, int)
     for s in range(0, n, chunk):
-        b = simulate_batch(lo + (hi - lo) * u[s : s + chunk], task)
+        b = simulate_batch(_SPACE.to_physical(u[s : s + chunk]), task)
         lc[s : s + chunk] = b.log_cost
         done[s : s + chunk] = b.completed
         wp[s : s + chunk] = b.waypoints_reached
@@ -215,7 +215,7 @@ def run(
             block = np.arange(s, s + 200)
             pool = u[block[np.argsort(lc[block], kind="stable")[:10]]]
             kids = two_point_crossovers(pool, children, rng)
-            c = int(np.asarray(simulate_batch(lo + (hi - lo) * kids, task).completed).sum())
+            c = int(np.asarray(simulate_batch(_SPACE.to_physical(kids), task).completed).sum())
             per_block.append(c)
             kids_done += c
             n_kids += children
@@ -231,8 +231,9 @@ def run(
     completing_sink = _trail_stats(u[done], task)[3].round(3).tolist() if k else []
     cliff_res = None
     if cliff:
-        rest = np.flatnonzero(~done)
-        cliff_res = cliff_probe(u[rest[np.argsort(lc[rest], kind="stable")[:cliff]]], task, gain=cliff_gain)
+        unfinished = np.flatnonzero(rest)
+        best = unfinished[np.argsort(lc[unfinished], kind="stable")[:cliff]]
+        cliff_res = cliff_probe(u[best], task, gain=cliff_gain)
     return {
         "n": n,
         "seed": seed,
