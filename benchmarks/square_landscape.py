@@ -36,6 +36,14 @@ sampling: it reads the ``uuv-bench`` records under ``DIR`` (a grid's ``--out`` f
 that optimiser's paper-simultaneous runs that flew at least one completing gain set, and runs the
 cliff probe on the best points of its runs that never completed the square.
 
+``python -m benchmarks.square_landscape --discovery DIR`` reads the same records and prints, per
+optimiser, what bounds its rate of reaching 6e21: a gain set below 6e21 completes the square (the
+table counts the evaluations for which this fails: none in the 0.2 grid), so a run reaches 6e21
+only after it has flown a completing gain set. The table gives the runs that flew one within
+their budget (Wilson 95 %), the censored median of the evaluation at which the first one came,
+the runs that reached 6e21 and the median number of evaluations from that first completing gain
+set to 6e21. No optimiser can reach 6e21 in more runs than it finds completing gains in.
+
 This is the measurement behind the README's account of why every optimiser finds the
 simultaneous plan hard; it involves no optimiser.
 """
@@ -82,6 +90,83 @@ def _square_task():
 
     stage = get_plan("paper-simultaneous").stages[0]
     return gym.make(stage.env_id, **stage.env_kwargs).unwrapped.task
+
+
+def discovery(root: str | Path, plan: str = "paper-simultaneous") -> list[dict]:
+    """Per optimiser, when its runs on ``plan`` first flew a completing gain set (``--discovery``).
+
+    Parameters
+    ----------
+    root : path
+        A ``uuv-bench`` output folder (its ``records/``).
+    plan : str
+        A plan with one stage on the square.
+
+    Returns
+    -------
+    list of dict, one per optimiser (sorted by name)
+        ``optimizer``, ``runs``, ``found`` (runs with a completing evaluation), ``found_interval``
+        (Wilson 95 %), ``first_completer`` (per run by seed: the 1-based evaluation of the first
+        completing gain set, None if none), ``first_completer_median`` (censored at the budget:
+        inf when the median falls on a run without one), ``reached`` (runs whose best is below the
+        stage's threshold), ``completer_to_threshold`` (for those of them with a completing
+        evaluation: evaluations from the first one to the first below the threshold), ``below_threshold_unfinished``
+        (evaluations below the threshold that did not complete: the premise of the bound).
+    """
+    from benchmarks.stats import censored_median
+    from benchmarks.store import RecordStore
+
+    per: dict[str, list] = {}
+    for rec in RecordStore(root).scan(quarantine=False).records:
+        spec = rec.record["spec"]
+        if rec.result is None or spec["plan"] != plan:
+            continue
+        stage = rec.result.stages[0]
+        thr = stage.cost_threshold if stage.cost_threshold is not None else -math.inf
+        first = next((e.index + 1 for e in stage.evaluations if e.completed), None)
+        hit = next((e.index + 1 for e in stage.evaluations if e.cost < thr), None)
+        odd = sum(1 for e in stage.evaluations if e.cost < thr and not e.completed)
+        per.setdefault(spec["optimizer"], []).append((spec["seed"], first, hit, odd))
+    if not per:
+        raise ValueError(f"No run on {plan!r} among the records under {str(root)!r}.")
+    out = []
+    for name in sorted(per):
+        rows = sorted(per[name], key=lambda t: t[0])
+        firsts = [r[1] for r in rows]
+        found = sum(f is not None for f in firsts)
+        out.append(
+            {
+                "optimizer": name,
+                "runs": len(rows),
+                "found": found,
+                "found_interval": wilson_interval(found, len(rows)),
+                "first_completer": firsts,
+                "first_completer_median": censored_median(firsts),
+                "reached": sum(r[2] is not None for r in rows),
+                "completer_to_threshold": [r[2] - r[1] for r in rows if r[2] is not None and r[1] is not None],
+                "below_threshold_unfinished": sum(r[3] for r in rows),
+            }
+        )
+    return out
+
+
+def _print_discovery(table: list[dict], root: Path) -> None:
+    print(f"paper-simultaneous in {root}: a run reaches 6e21 only after it has flown a completing gain set")
+    print(f"evaluations below the threshold that did not complete: {sum(r['below_threshold_unfinished'] for r in table)}")
+    print(
+        "| optimizer | runs that flew a completing gain set | 95 % CI | median first one (evaluation) "
+        "| runs that reached 6e21 | median evaluations from it to 6e21 |"
+    )
+    print("|---|---|---|---|---|---|")
+    for r in table:
+        lo, hi = r["found_interval"]
+        med = r["first_completer_median"]
+        c2t = r["completer_to_threshold"]
+        print(
+            f"| {r['optimizer']} | {r['found']}/{r['runs']} | [{lo:.2f}, {hi:.2f}] | "
+            f"{'>budget' if math.isinf(med) else f'{med:g}'} | {r['reached']}/{r['runs']} | "
+            f"{f'{np.median(c2t):g}' if c2t else '-'} |"
+        )
 
 
 def run_bests(root: str | Path, optimizer: str, plan: str = "paper-simultaneous") -> tuple[np.ndarray, dict]:
@@ -289,6 +374,12 @@ def main(argv: list[str] | None = None) -> int:
         help="instead of sampling, run the cliff probe on the best points of the unfinished runs in these uuv-bench records",
     )
     ap.add_argument("--cliff-optimizer", default="bo", help="optimizer of the runs taken by --cliff-records (default bo)")
+    ap.add_argument(
+        "--discovery",
+        type=Path,
+        default=None,
+        help="instead of sampling, print per optimiser when its runs in these uuv-bench records first completed the square",
+    )
     ap.add_argument("--out", type=Path, default=None, help="also write the figures to this JSON file")
     a = ap.parse_args(argv)
     if a.n < 1:
@@ -297,6 +388,15 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--children must be at least 0, got {a.children}")
     if a.cliff < 0:
         ap.error(f"--cliff must be at least 0, got {a.cliff}")
+    if a.discovery is not None:
+        try:
+            table = discovery(a.discovery)
+        except ValueError as exc:
+            ap.error(str(exc))
+        _print_discovery(table, a.discovery)
+        if a.out:
+            a.out.write_text(json.dumps({"discovery": table, "provenance": provenance()}, indent=1))
+        return 0
     if a.cliff_records is not None:
         try:
             points, counts = run_bests(a.cliff_records, a.cliff_optimizer)

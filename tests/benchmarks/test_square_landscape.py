@@ -70,3 +70,63 @@ def test_run_bests_names_what_is_missing(tmp_path):
 
     with pytest.raises(ValueError, match="'bo'"):
         run_bests(tmp_path, "bo")
+
+
+def _square_record(optimizer: str, seed: int, flights: list[tuple[float, bool]]) -> dict:
+    """A paper-simultaneous record whose evaluations have the given (ln eTxIAE, completed)."""
+    import math
+    from dataclasses import asdict
+
+    from benchmarks.grid import RunSpec
+    from tuners.results import ClosingEvaluation, Evaluation, PlanResult, StageResult
+
+    evs = tuple(
+        Evaluation(index=i, gains=(0.0,) * 18, cost=math.exp(lc), log_cost=lc, crashed=False, completed=done,
+                   sim_time_s=0.0, opt_time_s=0.0)
+        for i, (lc, done) in enumerate(flights)
+    )
+    bi = min(range(len(evs)), key=lambda i: evs[i].log_cost)
+    reached = evs[bi].cost < 6e21
+    stage = StageResult(
+        stage="square", env_id="UUVSquare", loops=("x", "y", "z", "roll", "pitch", "yaw"), optimizer=optimizer,
+        seed=seed, evaluations=evs, best_index=bi, best_gains=evs[bi].gains, full_gains=(0.0,) * 18,
+        best_cost=evs[bi].cost, best_log_cost=evs[bi].log_cost, cost_threshold=6e21, threshold_reached=reached,
+        max_evaluations=10, stop_reason="threshold" if reached else "budget", sim_time_s=0.0, opt_time_s=0.0,
+        wall_time_s=0.0,
+    )
+    closing = ClosingEvaluation(label="tuned", gains=(0.0,) * 18, cost=1.0, log_cost=0.0, completed=True,
+                                completion_time_s=50.0, crashed=False, cap_s=300.0)
+    res = PlanResult(plan="paper-simultaneous", optimizer=optimizer, seed=seed, stages=(stage,),
+                     final_gains=(0.0,) * 18, closing=(closing,), wall_time_s=1.0, options={})
+    spec = RunSpec(optimizer=optimizer, plan="paper-simultaneous", seed=seed, budget_scale=0.01)
+    return {"key": spec.key, "spec": asdict(spec), "host": "h", "started": 0.0, "finished": 1.0, "status": "ok",
+            "result": res.to_dict()}
+
+
+def test_discovery_counts_first_completers_and_the_evaluations_from_them_to_the_threshold(tmp_path):
+    import math
+
+    from benchmarks.square_landscape import discovery, main
+    from benchmarks.store import RecordStore
+
+    store = RecordStore(tmp_path)
+    hold, done, good = (100.2, False), (90.0, True), (49.0, True)  # ln 6e21 = 50.15
+    store.write(_square_record("bo", 0, [hold, hold, done, hold, good]))  # first completer 3rd, 6e21 at 5th
+    store.write(_square_record("bo", 1, [hold] * 4))
+    store.write(_square_record("bo", 2, [done, good]))
+    store.write(_square_record("random", 0, [(49.0, False), hold]))  # below 6e21 without completing
+    table = {r["optimizer"]: r for r in discovery(tmp_path)}
+    bo = table["bo"]
+    assert (bo["runs"], bo["found"], bo["reached"]) == (3, 2, 2)
+    assert bo["first_completer"] == [3, None, 1]
+    assert bo["first_completer_median"] == 3.0  # of 1, 3 and a censored run
+    assert bo["completer_to_threshold"] == [2, 1]
+    assert bo["below_threshold_unfinished"] == 0
+    lo, hi = bo["found_interval"]
+    assert lo < 2 / 3 < hi
+    rnd = table["random"]
+    assert rnd["found"] == 0 and math.isinf(rnd["first_completer_median"])
+    assert rnd["below_threshold_unfinished"] == 1  # the premise of the bound, counted where it fails
+    assert main(["--discovery", str(tmp_path)]) == 0
+    with pytest.raises(ValueError, match="paper-simultaneous"):
+        discovery(tmp_path / "empty")
