@@ -57,6 +57,21 @@ paper-staged seeds 200-223 against the default's 20 (closing median 44.19 agains
 stretch towards the upper bound (u -> 1 - (1 - u)^0.5) made roll settle on the kd = 1 edge
 of the plateau in 2 of 20 seeds.
 
+Also tried on the attitude stages and not kept (roll, pitch and yaw, development seeds
+100-119 and held-out 200-219; medians of evaluations to threshold, unreached at 201, against
+today's 43/33/27.5 and 46.5/30.5/29): EI on the latent variance instead of the next
+observation's (the objective is deterministic; BoTorch's convention), which cut the evaluations
+within 1e-3 of an earlier one on pitch from 151 to 17 of about 980 (one default run repeated its
+incumbent 114 times) but gave 38.5/34.5/25.5 and 37/35/28.5, and on paper-simultaneous 9 of 20
+and 3 of 20 runs at 6e21 against 4 and 6; replacing a proposal within 1e-3 of an evaluated point
+by the best candidate farther away (43/31.5/27.5 and 46.5/30.5/29: the stuck runs stay stuck a
+little farther off); 4 or 5 seed points (pitch medians 36 and 45 with 4, 60 and 33 with 5, on
+the two seed sets); and on seeds 100-119 only, log warping winsorised at the 0.5 or 0.8 quantile
+(pitch 32.5 and 36), 300 extra candidates that move one gain of the incumbent across its range
+(pitch 32.5) and Thompson sampling over 800 of the candidates (68/44.5/47). On pitch the slow runs spend 50-100 evaluations on the plateau at
+kp = 0, ki = 5 (IAE 25.05), whose faint slope points to higher kd, away from the valley at
+kd 0.2-0.4 that lies beside the divergent kd < 0.07.
+
 Trust-region restarts (``tr_restart``): TuRBO-1 restarts a collapsed region from a fresh design
 and forgets the old data; keeping the incumbent instead (the 0.2.0 rule) left runs on the
 unfinished plateau of the square for the whole budget (ties at ln eTxIAE 100.2: the vehicle held
