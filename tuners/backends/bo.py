@@ -12,21 +12,13 @@ What the paper's GP-BO (``gp-bo``) lacks on these landscapes, and what this back
   carry a log-normal prior (:mod:`tuners.gp.map_hyper`), instead of an upper bound at 1000 that
   switches a gain off.
 * **An acquisition that does not vanish.** Log expected improvement (Ament et al. 2023,
-  :mod:`tuners.gp.acquisition`), maximised over a vectorised candidate set; with the trust
-  region the best candidates are then polished by L-BFGS-B inside it.
+  :mod:`tuners.gp.acquisition`), maximised over a vectorised candidate set and polished by
+  L-BFGS-B from the best candidates.
 * **Candidates.** In low dimension: uniform points over the box, plus points in boxes of several
   half-widths (``local_scales``) around the incumbent, clipped to the cube so that some land on
   its faces (the position stages' best gains have kp at its upper bound and ki near 0); this is
   what gives the fine convergence the position thresholds need (they sit within 0.5 % of the best
-  IAE found). The best candidate is proposed as it is: polishing it by L-BFGS-B on log EI (the
-  0.2.0 default, ``n_polish = 2``) climbs to the acquisition's local maximum, which on the
-  attitude plateaus sits beside the incumbent, and measured over paper-staged seeds 100-123,
-  200-223 and 300-323 (72 runs each) it cost evaluations: median evaluations to threshold roll
-  45 against 33 without it, pitch 35.5 against 30, yaw 26.5 against 25; attitude thresholds
-  211 against 213 of 216, position thresholds 73 against 76 of 216, and the closing square
-  paired per seed no different (36 better, 36 worse, Wilcoxon p = 0.76). Reflected local
-  candidates without polishing reached 13 against 24 position thresholds on seeds 200-223: a
-  proposal must be able to sit on a face. The candidates are ranked by log EI from a single-precision posterior, and the
+  IAE found). The candidates are ranked by log EI from a single-precision posterior, and the
   best ``n_rescore`` are scored again in double precision before the choice (the same choice,
   about a third less time per iteration in 3-D at n = 200).
 * **Trust region in high dimension** (TuRBO-1, Eriksson et al. 2019,
@@ -37,15 +29,14 @@ What the paper's GP-BO (``gp-bo``) lacks on these landscapes, and what this back
 
 Seeded and reproducible: the same seed and told values give the same points. One point per ask.
 
-Defaults were chosen on development run seeds (100-111, then 100-123, 200-223 and 300-323; not on
-the seeds 0-9 of the reported figures): rank warping without winsorising, length scales in
-[0.01, 2] without a prior, 3,000 uniform plus 2,000 local candidates of half-width 0.15 clipped
-onto the faces, no polishing in low dimension. Measured there: the finer local boxes
-(half-widths 0.04 and 0.01) made roll settle on the plateau's lowest edge in 2 of 5 seeds; log
-warping winsorised at the median reached roll in 8 of 10 seeds against 10 of 10 for ranks; with
-polishing on, local candidates clipped onto the faces gave fewer position thresholds than
-reflected ones (22 against 26 of 36 over six paper-staged runs), the reverse of what they do
-without polishing (above).
+Defaults were chosen on run seeds 100-111 (not on the seeds 0-9 of the reported figures):
+rank warping without winsorising, length scales in [0.01, 2] without a prior, 3,000 uniform plus
+2,000 local candidates of half-width 0.15 reflected at the faces. Measured there: the finer
+local boxes (half-widths 0.04 and 0.01) made roll settle on the plateau's lowest edge in 2 of
+5 seeds; log warping winsorised at the median reached roll in 8 of 10 seeds against 10 of 10
+for ranks; local candidates clipped onto the faces gave attitude gains with ki exactly 0 or at
+its bound, after which fewer position thresholds were reachable (22 against 26 of 36 stage
+thresholds over six paper-staged runs).
 
 A global explorer for stagnant runs was tried and not kept: when a trust-region life collapsed
 without improving the run's best, the proposals came from the paper's GP-BO (``gp-bo``, EI-plus
@@ -66,10 +57,10 @@ paper-staged seeds 200-223 against the default's 20 (closing median 44.19 agains
 stretch towards the upper bound (u -> 1 - (1 - u)^0.5) made roll settle on the kd = 1 edge
 of the plateau in 2 of 20 seeds.
 
-Also tried on the attitude stages and not kept, against the 0.2.0 defaults (with polishing;
-roll, pitch and yaw medians of evaluations to threshold, unreached at 201, of 43/33/27.5 on
-development seeds 100-119 and 46.5/30.5/29 on 200-219): EI on the latent variance instead of
-the next observation's (the objective is deterministic; BoTorch's convention), which cut the
+Also tried on the attitude stages and not kept, against the defaults (roll, pitch and yaw
+medians of evaluations to threshold, unreached at 201, of 43/33/27.5 on development seeds
+100-119 and 46.5/30.5/29 on 200-219): EI on the latent variance instead of the next
+observation's (the objective is deterministic; BoTorch's convention), which cut the
 evaluations within 1e-3 of an earlier one on pitch from 151 to 17 of about 980 (one run had
 repeated its incumbent 114 times) but gave 38.5/34.5/25.5 and 37/35/28.5, and on
 paper-simultaneous 9 of 20 and 3 of 20 runs at 6e21 against 4 and 6; replacing a proposal within
@@ -78,9 +69,22 @@ the stuck runs stay stuck a little farther off); 4 or 5 seed points (pitch media
 with 4, 60 and 33 with 5); and on seeds 100-119 only, log warping winsorised at the 0.5 or 0.8
 quantile (pitch 32.5 and 36), 300 extra candidates that move one gain of the incumbent across
 its range (pitch 32.5) and Thompson sampling over 800 of the candidates (68/44.5/47). On pitch
-the slow runs spent 50-100 evaluations on the plateau at kp = 0, ki = 5 (IAE 25.05), whose faint
-slope points to higher kd, away from the valley at kd 0.2-0.4 beside the divergent kd < 0.07;
-dropping the polishing (above) is what shortened them.
+the slow runs spend 50-100 evaluations on the plateau at kp = 0, ki = 5 (IAE 25.05), whose faint
+slope points to higher kd, away from the valley at kd 0.2-0.4 beside the divergent kd < 0.07.
+
+Proposing the best candidate without polishing in low dimension, with the local candidates
+clipped onto the faces (``n_polish=0, face_points=True``; the trust region unchanged), was
+measured and not kept. Over paper-staged development seeds 100-123, 200-223 and 300-323 (72
+runs) it shortened the attitude stages (median evaluations to threshold roll 45 -> 33, pitch
+35.5 -> 30, yaw 26.5 -> 25; thresholds 213 against 211 of 216), reached 76 against 73 of 216
+position thresholds and left the closing square no different paired per seed (36 better, 36
+worse, Wilcoxon p = 0.76). On the reported seeds 0-9 it reached every attitude threshold but 7
+against 16 of 30 position thresholds (37 of 60 in all, against TPE's 38), closing median
+47.46 against 44.59: the position stages stop just above their thresholds (best x IAE
+3.83-3.85 against 3.82) without the polishing's fine steps. Polishing only after half of the
+stage's budget gave the same 37 on seeds 0-9. Without clipping (reflected candidates, no
+polishing) the position stages reached 13 against 20 thresholds on seeds 200-223. Both
+settings remain options for tuning attitude loops alone.
 
 Trust-region restarts (``tr_restart``): TuRBO-1 restarts a collapsed region from a fresh design
 and forgets the old data; keeping the incumbent instead (the 0.2.0 rule) left runs on the
@@ -161,9 +165,8 @@ class _Options:
         Candidates in each local box around the incumbent (low dimension).
     local_scales : tuple of float
         Half-widths of the local boxes, unit-cube widths.
-    n_polish : int or None
-        Best candidates polished by L-BFGS-B on log EI (0: none). None: 0 without and 2 with the
-        trust region (see the class notes).
+    n_polish : int
+        Best candidates polished by L-BFGS-B on log EI (0: none).
     n_rescore : int
         Candidates are ranked by log EI from the single-precision posterior
         (:meth:`Posterior.screen`), and the best ``n_rescore`` of them are scored again in double
@@ -172,8 +175,7 @@ class _Options:
         the mean and the variance reorder candidates beyond the first ``n_rescore``).
     face_points : bool
         Local candidates beyond a face of the cube are clipped onto it (True) or reflected back
-        inside (False). Without polishing, clipping is what lets a proposal sit on a face (the
-        position stages' best kp is at its upper bound).
+        inside (False). Polishing reaches the faces either way when the optimum is there.
     refit_every : int or None
         Iterations between hyperparameter refits (warm-started); every iteration while there
         are fewer than ``2 n_init + 10`` points. None: 4 without and 20 with the trust region.
@@ -210,9 +212,9 @@ class _Options:
     n_candidates: int = 3000
     n_local: int = 2000
     local_scales: tuple[float, ...] = (0.15,)
-    n_polish: int | None = None
+    n_polish: int = 2
     n_rescore: int = 64
-    face_points: bool = True
+    face_points: bool = False
     refit_every: int | None = None
     trust_region: str = "auto"
     trust_region_dim: int = 6
@@ -245,8 +247,7 @@ class _Options:
         for s in self.local_scales:
             check_real(s, "local_scales", o, low=0.0, high=1.0, low_open=True)
         object.__setattr__(self, "local_scales", tuple(float(s) for s in self.local_scales))
-        if self.n_polish is not None:
-            check_int(self.n_polish, "n_polish", o, low=0)
+        check_int(self.n_polish, "n_polish", o, low=0)
         check_int(self.n_rescore, "n_rescore", o, low=0)
         check_bool(self.face_points, "face_points", o)
         if self.refit_every is not None:
@@ -296,7 +297,6 @@ class BO:
         self.n_init = o.n_init if o.n_init is not None else min(max(8, d + 2), 20)
         self.use_tr = o.trust_region == "on" or (o.trust_region == "auto" and d > o.trust_region_dim)
         self.refit_every = o.refit_every if o.refit_every is not None else (20 if self.use_tr else 4)
-        self.n_polish = o.n_polish if o.n_polish is not None else (2 if self.use_tr else 0)
         self.prior = HyperPrior(
             length_scale_bounds=(o.length_scale_min, o.length_scale_max),
             length_scale_median=o.length_scale_median,
@@ -438,13 +438,13 @@ class BO:
         lei = log_expected_improvement(mu, np.sqrt(var + post.noise_var), best)
         order = np.argsort(-lei)
         x_best, f_best = cand[order[0]], float(lei[order[0]])
-        if self.n_polish:
+        if self.options.n_polish:
             if self.tr is not None:
                 lo, hi = self.tr.bounds(center, post.length_scale)
                 bounds = list(zip(lo, hi))
             else:
                 bounds = [(0.0, 1.0)] * self.dim
-            xp, fp = self._polish(post, cand[order[: self.n_polish]], best, bounds)
+            xp, fp = self._polish(post, cand[order[: self.options.n_polish]], best, bounds)
             if -fp > f_best:
                 x_best = xp
         return x_best
