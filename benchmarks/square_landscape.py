@@ -92,6 +92,16 @@ def _square_task():
     return gym.make(stage.env_id, **stage.env_kwargs).unwrapped.task
 
 
+def _stage_runs(root: str | Path, plan: str):
+    """``(optimizer, seed, stage result)`` of every finished run of ``plan`` in the records under ``root``."""
+    from benchmarks.store import RecordStore
+
+    for rec in RecordStore(root).scan(quarantine=False).records:
+        spec = rec.record["spec"]
+        if rec.result is not None and spec["plan"] == plan:
+            yield spec["optimizer"], spec["seed"], rec.result.stages[0]
+
+
 def discovery(root: str | Path, plan: str = "paper-simultaneous") -> list[dict]:
     """Per optimiser, when its runs on ``plan`` first flew a completing gain set (``--discovery``).
 
@@ -110,23 +120,19 @@ def discovery(root: str | Path, plan: str = "paper-simultaneous") -> list[dict]:
         completing gain set, None if none), ``first_completer_median`` (censored at the budget:
         inf when the median falls on a run without one), ``reached`` (runs whose best is below the
         stage's threshold), ``completer_to_threshold`` (for those of them with a completing
-        evaluation: evaluations from the first one to the first below the threshold), ``below_threshold_unfinished``
-        (evaluations below the threshold that did not complete: the premise of the bound).
+        evaluation: evaluations from the first one to the first below the threshold) and
+        ``below_threshold_unfinished`` (evaluations below the threshold that did not complete:
+        the premise of the bound).
     """
     from benchmarks.stats import censored_median
-    from benchmarks.store import RecordStore
 
     per: dict[str, list] = {}
-    for rec in RecordStore(root).scan(quarantine=False).records:
-        spec = rec.record["spec"]
-        if rec.result is None or spec["plan"] != plan:
-            continue
-        stage = rec.result.stages[0]
+    for optimizer, seed, stage in _stage_runs(root, plan):
         thr = stage.cost_threshold if stage.cost_threshold is not None else -math.inf
         first = next((e.index + 1 for e in stage.evaluations if e.completed), None)
         hit = next((e.index + 1 for e in stage.evaluations if e.cost < thr), None)
         odd = sum(1 for e in stage.evaluations if e.cost < thr and not e.completed)
-        per.setdefault(spec["optimizer"], []).append((spec["seed"], first, hit, odd))
+        per.setdefault(optimizer, []).append((seed, first, hit, odd))
     if not per:
         raise ValueError(f"No run on {plan!r} among the records under {str(root)!r}.")
     out = []
@@ -181,19 +187,15 @@ def run_bests(root: str | Path, optimizer: str, plan: str = "paper-simultaneous"
         ``runs``, ``runs_with_a_completer`` (runs that flew at least one completing gain set) and
         ``unfinished`` (k).
     """
-    from benchmarks.store import RecordStore
-
     rows, runs, found = [], 0, 0
-    for rec in RecordStore(root).scan(quarantine=False).records:
-        spec = rec.record["spec"]
-        if rec.result is None or spec["plan"] != plan or spec["optimizer"] != optimizer:
+    for name, seed, stage in _stage_runs(root, plan):
+        if name != optimizer:
             continue
-        stage = rec.result.stages[0]
         runs += 1
         found += any(e.completed for e in stage.evaluations)
         best = stage.evaluations[stage.best_index]
         if not best.completed:
-            rows.append((spec["seed"], _SPACE.to_unit(best.gains)))
+            rows.append((seed, _SPACE.to_unit(best.gains)))
     if not runs:
         raise ValueError(f"No run of {optimizer!r} on {plan!r} among the records under {str(root)!r}.")
     points = np.array([r for _, r in sorted(rows, key=lambda t: t[0])]).reshape(-1, 18)

@@ -14,11 +14,12 @@ STAGED, SIMULT = "paper-staged", "paper-simultaneous"
 E = math.exp
 
 
-def _stage(name, env_id, costs, threshold, budget, optimizer, seed):
+def _stage(name, env_id, costs, threshold, budget, optimizer, seed, completed=None):
+    done = [True] * len(costs) if completed is None else list(completed)
     evs = tuple(
         Evaluation(index=i, gains=(float(i), 0.0, 0.0), cost=float(c), log_cost=math.log(c), crashed=False,
-                   completed=True, sim_time_s=0.5, opt_time_s=0.25)
-        for i, c in enumerate(costs)
+                   completed=d, sim_time_s=0.5, opt_time_s=0.25)
+        for i, (c, d) in enumerate(zip(costs, done, strict=True))
     )
     bi = int(np.argmin([e.log_cost for e in evs]))
     best = float(costs[bi])
@@ -36,12 +37,13 @@ def _closing(label, log_cost, completed, t):
                              completion_time_s=t if completed else math.inf, crashed=False, cap_s=300.0)
 
 
-def make_record(plan, optimizer, seed, stage_costs, tuned):
+def make_record(plan, optimizer, seed, stage_costs, tuned, completed=None):
+    """A finished record; ``completed`` (one bool per stage cost, default all True) flags the evaluations."""
     spec = RunSpec(optimizer=optimizer, plan=plan, seed=seed, budget_scale=0.05)
     if plan == STAGED:
-        stages = (_stage("roll", "UUVStep-roll", stage_costs, 2.14, 3, optimizer, seed),)
+        stages = (_stage("roll", "UUVStep-roll", stage_costs, 2.14, 3, optimizer, seed, completed),)
     else:
-        stages = (_stage("square", "UUVSquare", stage_costs, 6e21, 3, optimizer, seed),)
+        stages = (_stage("square", "UUVSquare", stage_costs, 6e21, 3, optimizer, seed, completed),)
     res = PlanResult(plan=plan, optimizer=optimizer, seed=seed, stages=stages, final_gains=(0.0,) * 18,
                      closing=(_closing("tuned", *tuned), _closing("manual", 157.0, True, 158.9)),
                      wall_time_s=float(sum(len(s.evaluations) for s in stages)) + 0.5, options={})

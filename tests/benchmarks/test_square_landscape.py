@@ -75,32 +75,11 @@ def test_run_bests_names_what_is_missing(tmp_path):
 def _square_record(optimizer: str, seed: int, flights: list[tuple[float, bool]]) -> dict:
     """A paper-simultaneous record whose evaluations have the given (ln eTxIAE, completed)."""
     import math
-    from dataclasses import asdict
 
-    from benchmarks.grid import RunSpec
-    from tuners.results import ClosingEvaluation, Evaluation, PlanResult, StageResult
+    from tests.benchmarks.handmade import SIMULT, make_record
 
-    evs = tuple(
-        Evaluation(index=i, gains=(0.0,) * 18, cost=math.exp(lc), log_cost=lc, crashed=False, completed=done,
-                   sim_time_s=0.0, opt_time_s=0.0)
-        for i, (lc, done) in enumerate(flights)
-    )
-    bi = min(range(len(evs)), key=lambda i: evs[i].log_cost)
-    reached = evs[bi].cost < 6e21
-    stage = StageResult(
-        stage="square", env_id="UUVSquare", loops=("x", "y", "z", "roll", "pitch", "yaw"), optimizer=optimizer,
-        seed=seed, evaluations=evs, best_index=bi, best_gains=evs[bi].gains, full_gains=(0.0,) * 18,
-        best_cost=evs[bi].cost, best_log_cost=evs[bi].log_cost, cost_threshold=6e21, threshold_reached=reached,
-        max_evaluations=10, stop_reason="threshold" if reached else "budget", sim_time_s=0.0, opt_time_s=0.0,
-        wall_time_s=0.0,
-    )
-    closing = ClosingEvaluation(label="tuned", gains=(0.0,) * 18, cost=1.0, log_cost=0.0, completed=True,
-                                completion_time_s=50.0, crashed=False, cap_s=300.0)
-    res = PlanResult(plan="paper-simultaneous", optimizer=optimizer, seed=seed, stages=(stage,),
-                     final_gains=(0.0,) * 18, closing=(closing,), wall_time_s=1.0, options={})
-    spec = RunSpec(optimizer=optimizer, plan="paper-simultaneous", seed=seed, budget_scale=0.01)
-    return {"key": spec.key, "spec": asdict(spec), "host": "h", "started": 0.0, "finished": 1.0, "status": "ok",
-            "result": res.to_dict()}
+    return make_record(SIMULT, optimizer, seed, [math.exp(lc) for lc, _ in flights], (50.0, True, 50.0),
+                       completed=[done for _, done in flights])
 
 
 def test_discovery_counts_first_completers_and_the_evaluations_from_them_to_the_threshold(tmp_path):
