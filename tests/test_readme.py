@@ -53,3 +53,60 @@ def test_listed_info_keys_are_the_step_envs_info_keys(readme):
     env.reset(seed=0)
     info = env.step(MANUAL_GAINS[15:18])[4]
     assert _listed_info_keys(readme) == set(info)
+
+
+ROOT = README.parent
+DOCS = ROOT / "docs"
+MODEL = DOCS / "model.md"
+
+
+def _markdown_files() -> list[Path]:
+    return [README, *sorted(DOCS.rglob("*.md"))]
+
+
+def test_relative_links_of_the_readme_and_docs_resolve():
+    broken = []
+    for path in _markdown_files():
+        for target in re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", path.read_text(encoding="utf-8")):
+            if re.match(r"[a-z]+:", target):  # http:, https:, mailto:
+                continue
+            if not (path.parent / target).exists():
+                broken.append(f"{path.relative_to(ROOT)} -> {target}")
+    assert not broken, broken
+
+
+def test_no_machine_path_in_the_readme_or_docs():
+    pattern = re.compile(r"(?<![\w.~-])/(?:work|tmp|home|root|Users)/")
+    hits = []
+    for path in [README, *sorted(p for p in DOCS.rglob("*") if p.suffix in {".md", ".json", ".toml", ".py", ".csv"})]:
+        for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+            if pattern.search(line):
+                hits.append(f"{path.relative_to(ROOT)}:{n}")
+    assert not hits, hits
+
+
+def _model_sections() -> set[str]:
+    return set(re.findall(r"^#{2,3} (\d+(?:\.\d+)?)\.? ", MODEL.read_text(encoding="utf-8"), flags=re.M))
+
+
+def test_model_md_keeps_numbered_sections_with_anchors():
+    text = MODEL.read_text(encoding="utf-8")
+    sections = _model_sections()
+    assert {str(i) for i in range(11)} <= sections  # sections 0-10
+    assert {"1.2", "2.4", "4.4", "5.5", "6.6", "7.3", "9.3"} <= sections
+    for number in sections:
+        assert f'<a id="section-{number.replace(".", "-")}"></a>' in text, number
+
+
+def test_code_references_to_model_md_resolve():
+    """Every "docs/model.md section 6.6" (or "sections 2.2, 2.5 and 9") in the code names a section that exists."""
+    sections = _model_sections()
+    missing = []
+    ref = re.compile(r"docs/model\.md,? sections? (\d+(?:\.\d+)?(?:(?:,| and|, and) \d+(?:\.\d+)?)*)")
+    for folder in ("uuv_envs", "tuners", "benchmarks", "tests"):
+        for path in sorted((ROOT / folder).rglob("*.py")):
+            for numbers in ref.findall(path.read_text(encoding="utf-8")):
+                for number in re.findall(r"\d+(?:\.\d+)?", numbers):
+                    if number not in sections:
+                        missing.append(f"{path.relative_to(ROOT)}: section {number}")
+    assert not missing, missing

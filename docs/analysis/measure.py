@@ -11,10 +11,9 @@ import warnings
 import control
 import numpy as np
 
-from tuners.backends.model_based import design_gains
 from tuners.paper import REPORTED, STAGED
 from uuv_envs import DOFS, MANUAL_GAINS, SquareTask, StepTask, simulate
-from uuv_envs.analysis import closed_loop, linearization, sampled_step_response
+from uuv_envs.analysis import closed_loop, design_gains, linearization, sampled_step_response
 from uuv_envs.tasks import STEP_AMPLITUDES
 
 warnings.filterwarnings("ignore")

@@ -1,122 +1,30 @@
 """``bo``: a Bayesian optimiser built for the landscapes of this benchmark.
 
-What the paper's GP-BO (``gp-bo``) lacks on these landscapes, and what this backend does instead
-(issue 7; numerics in :mod:`tuners.gp`):
+The paper's GP-BO (``gp-bo``) models the raw cost, whose divergence spikes dwarf the attitude
+valleys and whose expected improvement vanishes on the square's plateau. This backend instead
+(numerics in :mod:`tuners.gp`):
 
-* **Warped objective.** The GP models a monotone warping of the log cost
-  (:func:`tuners.gp.warping.warp`): normal scores of the ranks (default) or the log itself,
-  winsorised above the ``clip_quantile`` quantile, so divergence spikes (IAE 200-1600 beside the
-  attitude valley) stop setting the trend. Crashed episodes carry the largest costs (a finite
-  penalty), so the winsorising ties them with every other divergent episode at one "bad" level.
-* **Every gain explored.** ARD length scales are bounded at ``length_scale_max`` box widths and
-  carry a log-normal prior (:mod:`tuners.gp.map_hyper`), instead of an upper bound at 1000 that
-  switches a gain off.
-* **An acquisition that does not vanish.** Log expected improvement (Ament et al. 2023,
-  :mod:`tuners.gp.acquisition`), maximised over a vectorised candidate set and polished by
-  L-BFGS-B from the best candidates.
-* **Candidates.** In low dimension: uniform points over the box, plus points in boxes of several
-  half-widths (``local_scales``) around the incumbent, clipped to the cube so that some land on
-  its faces (the position stages' best gains have kp at its upper bound and ki near 0); this is
-  what gives the fine convergence the position thresholds need (they sit within 0.5 % of the best
-  IAE found). The candidates are ranked by log EI from a single-precision posterior, and the
-  best ``n_rescore`` are scored again in double precision before the choice (the same choice,
-  about a third less time per iteration in 3-D at n = 200).
-* **Trust region in high dimension** (TuRBO-1, Eriksson et al. 2019,
-  :mod:`tuners.gp.trust_region`). Rule: used when ``d > trust_region_dim`` (6 by default, so the
-  18-D square and not the 3-D stages) unless ``trust_region`` forces it on or off. The
-  candidates perturb about ``perturb_coords`` coordinates of the incumbent inside the region.
-  Beyond ``window_best + window_recent`` points the GP sees only the best and the newest ones.
+* models a monotone warping of the log cost (:func:`tuners.gp.warping.warp`): normal scores of the
+  ranks by default, so spikes and crashed episodes (the largest, finite, costs) rank last without
+  setting the trend; winsorising above ``clip_quantile`` is optional;
+* bounds the ARD length scales to [``length_scale_min``, ``length_scale_max``] box widths, so no
+  gain is switched off (an optional log-normal prior, :mod:`tuners.gp.map_hyper`);
+* maximises log expected improvement (Ament et al. 2023, :mod:`tuners.gp.acquisition`) over a
+  vectorised candidate set and polishes the best ``n_polish`` candidates by L-BFGS-B;
+* in low dimension, draws uniform candidates plus candidates in boxes of ``local_scales``
+  half-widths around the incumbent, reflected into the cube (or clipped onto its faces,
+  ``face_points``): the fine convergence the position thresholds need;
+* ranks candidates with a single-precision posterior and scores the best ``n_rescore`` again in
+  double precision, which decides the choice (the same choice, less time per iteration);
+* in high dimension (``d > trust_region_dim``: the 18-D square, not the 3-D stages) searches a
+  TuRBO-1 trust region (Eriksson et al. 2019, :mod:`tuners.gp.trust_region`) whose candidates
+  perturb about ``perturb_coords`` coordinates of the incumbent; the GP sees at most the
+  ``window_best`` best and ``window_recent`` newest points; a collapsed region restarts as
+  ``tr_restart`` says.
 
 Seeded and reproducible: the same seed and told values give the same points. One point per ask.
-
-Defaults were chosen on run seeds 100-111 (not on the seeds 0-9 of the reported figures):
-rank warping without winsorising, length scales in [0.01, 2] without a prior, 3,000 uniform plus
-2,000 local candidates of half-width 0.15 reflected at the faces. Measured there: the finer
-local boxes (half-widths 0.04 and 0.01) made roll settle on the plateau's lowest edge in 2 of
-5 seeds; log warping winsorised at the median reached roll in 8 of 10 seeds against 10 of 10
-for ranks; local candidates clipped onto the faces gave attitude gains with ki exactly 0 or at
-its bound, after which fewer position thresholds were reachable (22 against 26 of 36 stage
-thresholds over six paper-staged runs).
-
-A global explorer for stagnant runs was tried and not kept: when a trust-region life collapsed
-without improving the run's best, the proposals came from the paper's GP-BO (``gp-bo``, EI-plus
-on the raw cost, which finds completing square gains in 9 of its 10 grid runs but does not
-converge on them), told every point, until one landed 1.0 in log cost below the stagnated best,
-and a new life then started around it over the run's data. It reached 6e21 in 11 of 20 runs on
-seeds 100-119 and in 7 of 20 on the held-out seeds 200-219, against the default's 4 and 6
-(18 of 40 against 10 of 40, Fisher exact p = 0.10; the held-out half alone shows no gain);
-starting the explorer after the first life instead reached 5 of 20 on seeds 100-119.
-
-Input warping was tried and not kept: a Kumaraswamy warp per gain (identity, or u^0.5 or
-u^0.25 stretching the low end where the attitude valleys lie), chosen coordinate by
-coordinate by the fitted log posterior with a margin of 3 nats and candidates drawn in the
-gains' own coordinates. On development seeds 100-119 it reached all 60 attitude thresholds
-(default 58); on the held-out seeds 200-219 it changed the attitude medians by -13 % (roll),
--5 % (pitch) and -2 % (yaw) with the same hits, but reached 15 position thresholds of 72 in
-paper-staged seeds 200-223 against the default's 20 (closing median 44.19 against 45.31). A
-stretch towards the upper bound (u -> 1 - (1 - u)^0.5) made roll settle on the kd = 1 edge
-of the plateau in 2 of 20 seeds.
-
-Also tried on the attitude stages and not kept, against the defaults (roll, pitch and yaw
-medians of evaluations to threshold, unreached at 201, of 43/33/27.5 on development seeds
-100-119 and 46.5/30.5/29 on 200-219): EI on the latent variance instead of the next
-observation's (the objective is deterministic; BoTorch's convention), which cut the
-evaluations within 1e-3 of an earlier one on pitch from 151 to 17 of about 980 (one run had
-repeated its incumbent 114 times) but gave 38.5/34.5/25.5 and 37/35/28.5, and on
-paper-simultaneous 9 of 20 and 3 of 20 runs at 6e21 against 4 and 6; replacing a proposal within
-1e-3 of an evaluated point by the best candidate farther away (43/31.5/27.5 and 46.5/30.5/29:
-the stuck runs stay stuck a little farther off); 4 or 5 seed points (pitch medians 36 and 45
-with 4, 60 and 33 with 5); and on seeds 100-119 only, log warping winsorised at the 0.5 or 0.8
-quantile (pitch 32.5 and 36), 300 extra candidates that move one gain of the incumbent across
-its range (pitch 32.5) and Thompson sampling over 800 of the candidates (68/44.5/47). On pitch
-the slow runs spend 50-100 evaluations on the plateau at kp = 0, ki = 5 (IAE 25.05), whose faint
-slope points to higher kd, away from the valley at kd 0.2-0.4 beside the divergent kd < 0.07.
-
-Proposing the best candidate without polishing in low dimension, with the local candidates
-clipped onto the faces (``n_polish=0, face_points=True``; the trust region unchanged), was
-measured and not kept. Over paper-staged development seeds 100-123, 200-223 and 300-323 (72
-runs) it shortened the attitude stages (median evaluations to threshold roll 45 -> 33, pitch
-35.5 -> 30, yaw 26.5 -> 25; thresholds 213 against 211 of 216), reached 76 against 73 of 216
-position thresholds and left the closing square no different paired per seed (36 better, 36
-worse, Wilcoxon p = 0.76). On the reported seeds 0-9 it reached every attitude threshold but 7
-against 16 of 30 position thresholds (37 of 60 in all, against TPE's 38), closing median
-47.46 against 44.59: the position stages stop just above their thresholds (best x IAE
-3.83-3.85 against 3.82) without the polishing's fine steps. Polishing only after half of the
-stage's budget gave the same 37 on seeds 0-9. Without clipping (reflected candidates, no
-polishing) the position stages reached 13 against 20 thresholds on seeds 200-223. Both
-settings remain options for tuning attitude loops alone.
-
-Trust-region restarts (``tr_restart``): TuRBO-1 restarts a collapsed region from a fresh design
-and forgets the old data; keeping the incumbent instead (the 0.2.0 rule) left runs on the
-unfinished plateau of the square for the whole budget (ties at ln eTxIAE 100.2: the vehicle held
-at its first waypoint with a steady error). The default ("adaptive") reopens at the incumbent only
-when the life that collapsed improved the run's best, and otherwise starts afresh. On development
-seeds 100-119 of paper-simultaneous it reached 6e21 in 7 of 20 runs (incumbent: 6 of 20; fresh
-on 100-109: 3 of 10, with completing gains found in 7 of 10 but then lost).
-
-Known limit: on the 18-D square the bottleneck is finding any gains that complete it within the
-100 s cap. Uniform sampling completes in 4 of 6000 draws (``benchmarks.square_landscape``), and
-the unfinished episodes' costs lead a model away from them (higher kd_pitch and kd_yaw lower the
-plateau's cost, while completing gains need low ones), so no setting tried finds them much more
-often than random search does (about half the runs within 1000 evaluations); once found, the
-trust region reached 6e21 in 3 of 3 runs of the 0.2 grid (106-457 more evaluations) and in 4 of
-8 on seeds 100-119. The cost does not reward
-progress along the path (82 % of uniform gain sets never pass the first waypoint, and among the
-unfinished the waypoints passed hardly correlate with the cost), and the runs that fail end on
-ln eTxIAE 100.2, the vehicle holding its first waypoint. Recombination was tried and not kept:
-two-point crossovers of the 10 best of 200 uniform draws complete the square about 12 times as
-often as uniform draws (0.82 % against 0.067 %, ``benchmarks.square_landscape``), but inside ``bo`` they reached 6e21 in
-3 of 10 development runs (seeds 100-109) as extra trust-region candidates (crossovers of the
-run's 20 best, ranked by EI), 2 of 10 as every third proposal, 2 of 10 as every second proposal
-from the run's 10 best kept 0.5 apart, and 2 of the 8 runs finished when every second proposal
-followed a 200-point Sobol design; without them, 4 of 10. The run's best points are by then all
-in that holding state, and in the failed runs no crossover of them completed. Why they end
-there (the cliff probe of ``benchmarks.square_landscape``): the cheapest unfinished episodes
-hold the first waypoint with the depth error at the 0.2 switching radius at the cap; raising
-the heave integrator passes the waypoint earlier and raises the cost (in 50 of the 55
-unfinished runs of the eight optimisers of the 0.2 grid; the other 5 pass none), so the cost leads
-every method to that edge, not to the completing gains, which avoid the first transit's depth
-sink instead.
+The design, how the defaults were chosen and the alternatives measured and rejected are in
+docs/decisions/bo.md.
 """
 
 from __future__ import annotations
@@ -144,7 +52,7 @@ TR_RESTARTS = ("adaptive", "fresh", "incumbent")
 
 @dataclass(frozen=True, kw_only=True)
 class _Options:
-    """Options of :class:`BO` (all keyword-only; defaults selected on seeds 100-111).
+    """Options of :class:`BO` (all keyword-only; how the defaults were chosen: docs/decisions/bo.md).
 
     Attributes
     ----------

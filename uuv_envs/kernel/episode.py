@@ -100,7 +100,7 @@ def _make_episode(source_key: int, measured: bool):
     def episode(gains, p, task, waypoints, out, switch_times, rec_t, rec_ref, rec_meas, rec_thrust, abort, seed):
         """Simulate one whole episode and write its cost and metrics into ``out``.
 
-        Event conventions (SPEC 2.2, 2.5, 9): the controller is sampled every ``T_SUB``
+        Event conventions (docs/model.md sections 2.2, 2.5 and 9): the controller is sampled every ``T_SUB``
         integration steps (400 Hz) and its command reaches the thrusters one sample later (zero
         before the first); the step reference is on from ``t_step`` for the dynamics, and each
         trapezoid interval of the costs uses the one-sided limits of the reference at its ends
@@ -500,8 +500,7 @@ def _make_batch(source_key: int, measured: bool):
 
 # Two compiled variants: ``measured`` is a closure constant, so the plain one has no trace of the
 # noise and delay code. With one inlined call site each for pid_step and control_sample the
-# measured variant costs what the plain one does on a noiseless row (2.80 against 2.78 ms, 20 s
-# step, minimum of 40 alternated calls); a noisy row costs about 3.4 ms, a delayed one 2.9 ms.
+# measured variant costs what the plain one does on a noiseless row (docs/decisions/kernel.md).
 run_episode = _make_episode(SOURCE_KEY, False)
 run_batch = _make_batch(SOURCE_KEY, False)
 run_episode_measured = _make_episode(SOURCE_KEY, True)

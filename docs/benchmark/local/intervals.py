@@ -6,7 +6,7 @@ closing square's ln eTxIAE median [bootstrap 95 %], its completion time median [
 with runs not completing right-censored at the 300 s cap (a median or bound on them reads
 ``>300``), and the share of runs completing [Wilson 95 %].
 
-    python docs/benchmark/local/intervals.py /work/bench_local [/work/bench_local_variants ...]
+    python docs/benchmark/local/intervals.py results-local [results-local-variants ...]
 """
 
 from __future__ import annotations
@@ -64,4 +64,4 @@ def table(folders: list[str]) -> str:
 
 
 if __name__ == "__main__":
-    print(table(sys.argv[1:] or ["/work/bench_local"]))
+    print(table(sys.argv[1:] or ["results-local"]))
