@@ -36,7 +36,7 @@ def resolve_gains(spec: str) -> np.ndarray:
     if spec == "zero":
         return np.zeros(18)
     if spec == "model-based":
-        from tuners.backends.model_based import design_gains
+        from uuv_envs.analysis.design import design_gains
 
         return design_gains()[0]
     path = Path(spec)
@@ -104,7 +104,7 @@ def _analysis(spec: str):
 
     gains = resolve_gains(spec)
     fallback = None
-    from tuners.backends.model_based import design_gains
+    from uuv_envs.analysis.design import design_gains
 
     try:  # loops with no crossover under these gains (zero gains) use the model-based crossovers
         _, designs = design_gains()

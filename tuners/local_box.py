@@ -1,4 +1,4 @@
-"""Local search spaces: a stage's box around prior gains instead of the paper's fixed box (issue 8.5).
+"""Local search spaces: a stage's box around prior gains instead of the paper's fixed box.
 
 A :class:`LocalBox` sets each tuned gain's interval from a prior gain ``g0`` (the model-based
 design, the manual gains, or 18 gains of your own) and a factor ``f > 1``:
@@ -20,7 +20,7 @@ clipped to the box, are evaluated first.
 In TOML, ``box = { around = "model-based", factor = 4, scale = "log" }``; in Python
 ``Stage(box=LocalBox(around="model-based", factor=4.0, scale="log"), ...)``.
 
-The model-based prior is :func:`tuners.backends.model_based.design_gains` for the stage's plant
+The model-based prior is :func:`uuv_envs.analysis.design.design_gains` for the stage's plant
 (``env_kwargs['plant']`` if given, else the nominal :class:`~uuv_envs.PlantConfig`); it takes
 about 10 s on its first call in a process and is cached after that.
 """
@@ -60,7 +60,7 @@ def prior_gains(around: str | Sequence[float], plant: Any = None) -> np.ndarray:
         check_choice(around, "around", "LocalBox", PRIORS)
         if around == "manual":
             return np.array(MANUAL_GAINS, dtype=float)
-        from tuners.backends.model_based import design_gains
+        from uuv_envs.analysis.design import design_gains
 
         return np.array(design_gains(plant)[0], dtype=float)
     return np.array(around, dtype=float)

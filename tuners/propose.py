@@ -1,4 +1,4 @@
-"""Propose a staged plan from the measured loop coupling (issue 8.3).
+"""Propose a staged plan from the measured loop coupling.
 
 Input: the empirical interaction matrix ``M`` of :func:`uuv_envs.analysis.analyze` (rows are the
 stepped loops, columns the loops they disturb, each relative to the disturbed loop's own step

@@ -1,4 +1,4 @@
-"""Local search boxes (issue 8.5): the rule, TOML, errors, the built-in plans, a stage end to end."""
+"""Local search boxes: the rule, TOML, errors, the built-in plans, a stage end to end."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ from uuv_envs import MANUAL_GAINS
 from uuv_envs.gains import loop_slice
 
 ROOT = Path(__file__).resolve().parents[2]
-#: SPEC 5.3's box of one attitude loop: kp, ki, kd each in [0, 5]
+#: The paper's box of one attitude loop: kp, ki, kd each in [0, 5]
 ATTITUDE_BOX = [[0.0, 5.0]] * 3
 
 
@@ -51,7 +51,7 @@ def test_linear_box_has_the_same_bounds_on_a_linear_map():
 
 
 def test_a_zero_prior_gain_keeps_the_papers_row_on_a_linear_scale():
-    # the manual yaw gains are kp 0.04, ki 0, kd 0.18 (SPEC 5.2); the paper's yaw box is [0, 5] each
+    # the manual yaw gains are kp 0.04, ki 0, kd 0.18; the paper's yaw box is [0, 5] each
     st = Stage(name="yaw", env_id="UUVStep-yaw", max_evaluations=2, box=LocalBox(around="manual", factor=2.0))
     np.testing.assert_allclose(st.search_box, [[0.02, 0.08], [0.0, 5.0], [0.09, 0.36]])
     assert st.search_scale == ("log", "linear", "log")
@@ -62,7 +62,7 @@ def test_initial_point_around_is_the_prior_of_the_tuned_loops():
     st = Stage(name="x", env_id="UUVStep-x", max_evaluations=2, box={"around": "manual"}, initial_points="around")
     assert st.box == LocalBox(around="manual", factor=4.0, scale="log")
     assert st.initial_around
-    np.testing.assert_allclose(st.initial_points, [[200.0, 8.0, 115.0]])  # SPEC 5.2's manual x gains
+    np.testing.assert_allclose(st.initial_points, [[200.0, 8.0, 115.0]])  # the paper's manual x gains
     # dataclasses.replace (with_budget_scale) keeps the stage valid and its starting point
     scaled = Plan(name="p", stages=(st,)).with_budget_scale(0.5, minimum=1).stages[0]
     assert scaled.initial_points == st.initial_points and scaled.box == st.box
@@ -129,14 +129,16 @@ def test_python_errors():
 def test_importing_tuners_does_not_run_the_model_based_design():
     code = (
         "import sys, tuners; from tuners.plans import PLANS; names = list(PLANS); 'proposed' in PLANS; "
-        "print('tuners.backends.model_based' in sys.modules, names)"
+        "print(any(m in sys.modules for m in ('tuners.backends.model_based', 'uuv_envs.analysis.design')), names)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True).stdout
     assert out.startswith("False") and "paper-staged-local" in out and "proposed" in out
 
 
+@pytest.mark.slow
 def test_paper_staged_local_is_the_papers_plan_around_the_model_based_gains():
-    from tuners.backends.model_based import design_gains
+    pytest.importorskip("control")
+    from uuv_envs.analysis.design import design_gains
 
     local, paper = get_plan("paper-staged-local"), get_plan("paper-staged")
     check_plan(local)
@@ -191,7 +193,7 @@ def test_a_stage_with_a_local_box_runs_end_to_end():
     res = run_stage(st, "random", seed=3)
     assert len(res.evaluations) == 4
     g = np.array([e.gains for e in res.evaluations])
-    manual = MANUAL_GAINS[loop_slice("roll")]  # 0.05, 0.5, 0.1 (SPEC 5.2)
+    manual = MANUAL_GAINS[loop_slice("roll")]  # 0.05, 0.5, 0.1 (the paper's manual gains)
     np.testing.assert_allclose(g[0], manual, rtol=1e-12)
     assert np.all(g >= manual / 2 * (1 - 1e-12)) and np.all(g <= manual * 2 * (1 + 1e-12))
     assert all(np.isfinite(e.cost) for e in res.evaluations)

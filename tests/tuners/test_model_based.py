@@ -1,9 +1,10 @@
-"""tuners.backends.model_based: the design meets its phase margin on the linear channel (python-control's
-own margin), respects the proportional-kick limit, and runs as a one-point optimiser."""
+"""tuners.backends.model_based: the design as a one-point optimiser (its unit-cube point, the box
+warning, one ask then none, costs and observed points ignored) and end to end in a stage."""
 
 from __future__ import annotations
 
 import warnings
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -11,98 +12,57 @@ import pytest
 control = pytest.importorskip("control")
 
 import tuners  # noqa: E402
-from tuners.backends.model_based import ModelBased, design_gains  # noqa: E402
+import tuners.backends.model_based as mb  # noqa: E402
+from tuners.backends.model_based import ModelBased  # noqa: E402
+from tuners.optimizer import OPTIMIZER_METHODS  # noqa: E402
 from tuners.plans import Stage  # noqa: E402
+from tuners.space import SearchSpace  # noqa: E402
 from uuv_envs import PlantConfig  # noqa: E402
-from uuv_envs.analysis import linearization  # noqa: E402
+from uuv_envs.gains import gain_labels, search_box  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def z_design():
-    return design_gains(loops=("z",))
+def _context(loops=("z",)):
+    space = SearchSpace.from_box(gain_labels(loops), search_box(loops))
+    return SimpleNamespace(space=space, stage=SimpleNamespace(loops=loops), env=SimpleNamespace(plant=PlantConfig()))
 
 
-def _pid(gains):
-    kp, ki, kd = gains
-    nf = PlantConfig().derivative_filter_rate
-    return control.ss(control.tf([kd * nf + kp, kp * nf + ki, ki * nf], [1.0, nf, 0.0]))
-
-
-def test_sequential_design_meets_the_phase_margin(z_design):
-    """z is designed with roll, pitch and yaw closed: python-control's margin on that channel's response."""
-    from uuv_envs.analysis import pid_controller
-
-    gains, designs = z_design
-    full, _ = design_gains()
-    before = np.zeros(18)
-    before[9:18] = full[9:18]  # roll, pitch, yaw: closed before z
-    closed = control.feedback(linearization().system, pid_controller(before))
-    loop = closed[2, 2] * _pid(gains)
-    w = np.logspace(-2, 2, 4000)
-    gm, pm, wg, wc = control.margin(control.frd(loop, w))
-    assert pm == pytest.approx(60.0, abs=1.0)
-    assert wc == pytest.approx(designs["z"].crossover, rel=0.02)
-
-
-def test_design_meets_the_phase_margin():
-    """A decoupled channel: python-control's own margin of the small state-space loop."""
-    from tuners.backends.model_based import design_loop
-
-    lin = linearization()
-    design = design_loop(lin.channel("z"), loop="z", filter_rate=100.0, available=100.0, step=3.0)
-    gains, designs = design.gains, {"z": design}
-    assert min(gains) >= 0.0
-    loop = linearization().channel("z") * _pid(gains)
-    gm, pm, wg, wc = control.margin(loop)
-    assert pm == pytest.approx(60.0, abs=1.0)
-    assert wc == pytest.approx(designs["z"].crossover, rel=0.02)
-    cl = control.feedback(loop, 1)
-    assert np.max(np.linalg.eigvals(np.asarray(cl.A)).real) < 0.0
-
-
-def test_proportional_kick_fits_the_thrusters(z_design):
-    _, designs = z_design
-    assert 0.0 < designs["z"].kick <= 1.0
-
-
-def test_one_point_then_stop(z_design):
-    tuners.register_optimizer("model-based", "tuners.backends.model_based:ModelBased", overwrite=True)
-    stage = Stage(name="z", env_id="UUVStep-z", max_evaluations=5, env_kwargs={"duration_s": 5.0})
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the design may lie outside the paper's narrow z box
-        res = tuners.run_stage(stage, "model-based", seed=0)
-    assert res.n_evaluations == 1
-    assert res.stop_reason == "optimizer"
-
-
-def test_outside_box_is_reported(z_design):
-    from types import SimpleNamespace
-
-    from tuners.space import SearchSpace
-    from uuv_envs.gains import gain_labels, search_box
-
-    space = SearchSpace.from_box(gain_labels(("z",)), search_box(("z",)))
-    ctx = SimpleNamespace(space=space, stage=SimpleNamespace(loops=("z",)), env=SimpleNamespace(plant=PlantConfig()))
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        opt = ModelBased(context=ctx, seed=0)
-    x = opt.ask(4)
-    assert x.shape == (1, 3) and np.all((x >= 0) & (x <= 1))
-    assert opt.ask(1).shape == (0, 3)
-    g = z_design[0]
+@pytest.fixture
+def stub_design(monkeypatch):
+    """A design whose z gains are known: kp inside the paper's z box, ki and kd outside it."""
     lo, hi = search_box(("z",)).T
-    outside = [n for n, v, a, b in zip(space.names, g, lo, hi) if not a <= v <= b]
-    assert opt.outside_box == tuple(outside)
-    assert bool(caught) == bool(outside)
+    gains = np.array([0.5 * (lo[0] + hi[0]), hi[1] * 2.0 + 1.0, -1.0])
+    calls = []
+
+    def design(plant, *, loops, **options):
+        calls.append((plant, loops, options))
+        return gains.copy(), {}
+
+    monkeypatch.setattr(mb, "design_gains", design)
+    return gains, calls
 
 
-def test_full_design_is_stable_on_the_linear_model():
-    """Sequential loop closing keeps the MIMO linear closed loop stable (the current's Munk mode included)."""
-    from uuv_envs.analysis import closed_loop
+def test_the_point_is_the_design_in_the_unit_cube_clipped_to_the_box(stub_design):
+    gains, calls = stub_design
+    ctx = _context()
+    with pytest.warns(UserWarning, match=r"outside the stage.s box in ki_z = .*, kd_z = -1; it is clipped"):
+        opt = ModelBased(context=ctx, seed=0, phase_margin_deg=50.0)
+    assert calls[0][1] == ("z",) and calls[0][2]["phase_margin_deg"] == 50.0 and calls[0][2]["sequential"] is True
+    x = opt.ask(4)
+    np.testing.assert_allclose(x, [[0.5, 1.0, 0.0]])
+    assert opt.outside_box == ("ki_z", "kd_z")
 
-    full, _ = design_gains()
-    cl = closed_loop(linearization().system, full)
-    assert np.max(np.linalg.eigvals(np.asarray(cl.A)).real) < 0.0
+
+def test_one_ask_then_none_and_costs_and_observed_points_change_nothing(stub_design):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        opt = ModelBased(context=_context(), seed=0)
+    assert all(callable(getattr(opt, m)) for m in OPTIMIZER_METHODS)
+    opt.observe(np.full((2, 3), 0.25), np.array([1.0, 2.0]), np.log([1.0, 2.0]))
+    x = opt.ask(1)
+    opt.tell(x, np.array([3.0]), np.log([3.0]))
+    assert x.shape == (1, 3)
+    assert opt.ask(1).shape == (0, 3)
+    opt.close()
 
 
 def test_options_are_validated():
@@ -111,44 +71,28 @@ def test_options_are_validated():
         tuners.check_options("model-based", {"phase_margin_deg": 95.0})
     with pytest.raises(TypeError):
         tuners.check_options("model-based", {"phase_margin_deg": "60"})
-    with pytest.raises((TypeError, ValueError)):
+    with pytest.raises(ValueError, match="phase_margn_deg.*Did you mean 'phase_margin_deg'"):
         tuners.check_options("model-based", {"phase_margn_deg": 60.0})
-
-
-def test_yaw_crossover_lies_above_twice_the_munk_pole():
-    """The current's Munk moment makes the yaw channel (roll and pitch closed) open-loop unstable; a
-    loop that must hold it crosses over above twice the pole (w_c > 2 p), not far below it."""
-    from uuv_envs.analysis import pid_controller
-
-    full, designs = design_gains()
-    before = np.zeros(18)
-    before[9:15] = full[9:15]  # roll, pitch: closed before yaw
-    channel = control.feedback(linearization().system, pid_controller(before))[5, 5]
-    pole = float(np.max(np.linalg.eigvals(np.asarray(channel.A)).real))
-    assert pole > 1.0  # the SPEC's plant: the 0.7 m/s body current's sway-yaw mode
-    assert designs["yaw"].crossover >= 2.0 * pole
-    loop = channel * _pid(full[15:18])
-    w = np.logspace(-2, 2, 4000)
-    _, pm, _, wc = control.margin(control.frd(loop, w))
-    assert pm >= 30.0  # the floor of the margin ladder
-    cl = control.feedback(loop, 1)
-    # no unstable mode left (the neutral ones at 0 are the positions' integrators, loops still open)
-    assert np.max(np.linalg.eigvals(np.asarray(cl.A)).real) < 1e-6
-
-
-def test_model_based_gains_complete_the_square():
-    """Issue 8: the model-based gains must at least complete the square at the 300 s cap."""
-    from uuv_envs import SquareTask, simulate
-
-    full, _ = design_gains()
-    ep = simulate(full, SquareTask(max_duration_s=300.0))
-    assert ep.completed
-    assert ep.completion_time_s < 300.0
-
-
-def test_new_options_are_validated():
-    tuners.register_optimizer("model-based", "tuners.backends.model_based:ModelBased", overwrite=True)
     with pytest.raises(ValueError, match="phase_margin_floor_deg"):
         tuners.check_options("model-based", {"phase_margin_floor_deg": 70.0})
     with pytest.raises(ValueError, match="unstable_pole_factor"):
         tuners.check_options("model-based", {"unstable_pole_factor": -1.0})
+
+
+@pytest.mark.slow
+def test_one_point_then_stop_in_a_stage_with_initial_points():
+    """The real design in a stage: its initial point is observed (and ignored), then the design's point, then stop."""
+    from uuv_envs.analysis.design import design_gains
+
+    tuners.register_optimizer("model-based", "tuners.backends.model_based:ModelBased", overwrite=True)
+    stage = Stage(
+        name="z", env_id="UUVStep-z", max_evaluations=5, env_kwargs={"duration_s": 5.0}, initial_points=((150.0, 0.01, 100.0),)
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the design may lie outside the paper's narrow z box
+        res = tuners.run_stage(stage, "model-based", seed=0)
+    assert res.n_evaluations == 2
+    assert res.stop_reason == "optimizer"
+    lo, hi = search_box(("z",)).T
+    np.testing.assert_allclose(res.evaluations[0].gains, (150.0, 0.01, 100.0))
+    np.testing.assert_allclose(res.evaluations[1].gains, np.clip(design_gains(loops=("z",))[0], lo, hi), rtol=1e-9)

@@ -1,4 +1,4 @@
-"""Loop coupling: the frequency-dependent RGA and the empirical interaction matrix (issue 8.2).
+"""Loop coupling: the frequency-dependent RGA and the empirical interaction matrix.
 
 Two measures, for a given set of 18 PID gains:
 
@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uuv_envs.analysis.linearize import OperatingPoint, linearization
+from uuv_envs.analysis.lti import pid_matrices, siso_margins
 from uuv_envs.gains import DOFS, GAIN_LABELS
 from uuv_envs.params import PlantConfig
 from uuv_envs.simulation import simulate
@@ -34,8 +35,6 @@ from uuv_envs.validation import as_gain_array, check_real
 __all__ = [
     "pid_controller",
     "closed_loop",
-    "siso_margins",
-    "siso_crossings",
     "crossover_frequencies",
     "rga",
     "rga_at_crossover",
@@ -52,9 +51,9 @@ def _gains(gains: object, owner: str) -> np.ndarray:
 def pid_controller(gains: object, filter_rate: float = 100.0):
     """The six parallel PIDs of the kernel as one diagonal MIMO ``StateSpace`` (error in, command out).
 
-    Each loop is ``u = kp e + ki I + N (kd e - F)`` with ``I' = e`` and ``F' = N (kd e - F)``, i.e.
-    ``C(s) = kp + ki / s + kd N s / (s + N)``, states ``I`` and ``F`` as in
-    :mod:`uuv_envs.kernel.control`. Inputs ``e_<dof>``, outputs ``X, Y, Z, K, M, N``.
+    Each loop is :func:`~uuv_envs.analysis.lti.pid_matrices`' PID, ``C(s) = kp + ki / s + kd N s / (s + N)``
+    with states ``I`` and ``F`` as in :mod:`uuv_envs.kernel.control`. Inputs ``e_<dof>``, outputs
+    ``X, Y, Z, K, M, N``.
     """
     import control
 
@@ -67,12 +66,12 @@ def pid_controller(gains: object, filter_rate: float = 100.0):
     c = np.zeros((6, 12))
     d = np.zeros((6, 6))
     for i, (kp, ki, kd) in enumerate(g):
-        a[2 * i + 1, 2 * i + 1] = -nf
-        b[2 * i, i] = 1.0
-        b[2 * i + 1, i] = nf * kd
-        c[i, 2 * i] = ki
-        c[i, 2 * i + 1] = -nf
-        d[i, i] = kp + nf * kd
+        ai, bi, ci, di = pid_matrices(kp, ki, kd, nf)
+        blk = slice(2 * i, 2 * i + 2)
+        a[blk, blk] = ai
+        b[blk, i] = bi[:, 0]
+        c[i, blk] = ci[0]
+        d[i, i] = di
     states = [f"{s}_{dof}" for dof in DOFS for s in ("I", "F")]
     return control.ss(a, b, c, d, inputs=[f"e_{d}" for d in DOFS], outputs=list(INPUTS), states=states, name="pid")
 
@@ -83,44 +82,6 @@ def closed_loop(system, gains: object, filter_rate: float = 100.0):
 
     k = pid_controller(gains, filter_rate)
     return control.feedback(system * k, np.eye(6))
-
-
-def siso_margins(loop, omega: np.ndarray | None = None) -> tuple[float, float]:
-    """``(highest crossover rad/s, smallest phase margin deg)`` of :func:`siso_crossings`; NaN, NaN if none."""
-    crossings = siso_crossings(loop, omega)
-    if not crossings:
-        return math.nan, math.nan
-    return crossings[-1][0], min(pm for _, pm in crossings)
-
-
-def siso_crossings(loop, omega: np.ndarray | None = None) -> list[tuple[float, float]]:
-    """Every gain crossover of a SISO loop with its phase margin: ``[(w rad/s, pm deg), ...]``, ascending.
-
-    The crossings of ``|L(jw)| = 1`` are found on a log grid (1e-3 to 1e3 rad/s by default) and
-    refined by bisection. The margin at each is the angular distance of ``L(j w_c)`` from the
-    critical point -1, ``180 - |arg L|`` in [0, 180] deg (the usual phase margin for a loop whose
-    phase lies in (-360, 0); closed-loop stability is checked apart). Computed on the frequency
-    response, not from polynomials, which overflow for these state counts. Empty if ``|L|``
-    never crosses 1.
-    """
-    w = np.logspace(-3, 3, 3000) if omega is None else np.asarray(omega, float)
-    resp = np.asarray(loop(1j * w), dtype=complex).reshape(-1)
-    above = np.abs(resp) >= 1.0
-    idx = np.flatnonzero(above[:-1] != above[1:])
-    crossings = []
-    for k in idx:
-        lo, hi = math.log(w[k]), math.log(w[k + 1])
-        up = above[k]  # |L| >= 1 at the low end
-        for _ in range(50):
-            mid = 0.5 * (lo + hi)
-            if (abs(complex(np.asarray(loop(1j * math.exp(mid))).reshape(-1)[0])) >= 1.0) == up:
-                lo = mid
-            else:
-                hi = mid
-        wc = math.exp(0.5 * (lo + hi))
-        ph = math.degrees(np.angle(complex(np.asarray(loop(1j * wc)).reshape(-1)[0])))
-        crossings.append((wc, 180.0 - abs(ph)))
-    return crossings
 
 
 def crossover_frequencies(system, gains: object, filter_rate: float = 100.0) -> np.ndarray:

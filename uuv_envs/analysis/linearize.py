@@ -1,4 +1,4 @@
-"""Linear model of the plant around an operating point, from the compiled right-hand side (issue 8.1).
+"""Linear model of the plant around an operating point, from the compiled right-hand side.
 
 The Jacobians are central finite differences of the SAME compiled functions the kernel
 integrates (:func:`uuv_envs.kernel.kinetics.vehicle_derivatives`,
@@ -32,8 +32,9 @@ approximated in continuous time by a Pade approximation of the total delay ``T (
 sample of delay plus half a sample for the hold) on each of the six commands, after the rotation
 into body axes (the kernel rotates with the attitude at the sample, then holds the command).
 Saturation is not in the linear model: :class:`Trim` reports each thruster's headroom at the
-operating point. The original's hydrostatic rotation quirk (SPEC 7.3) has a kink at zero
-attitude; the central difference takes its symmetric derivative (the term multiplies W + B, -0.01 N).
+operating point. The original rotates the weight and buoyancy with ``q0 - |q_v|`` where
+``q0^2 - |q_v|^2`` belongs; the term has a kink at zero attitude, and the central difference takes
+its symmetric derivative (the term multiplies W + B, -0.01 N).
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from uuv_envs.analysis.lti import pade_matrices
 from uuv_envs.gains import DOFS
 from uuv_envs.kernel import layout as L
 from uuv_envs.kernel.kinematics import outputs, rotation
@@ -168,7 +170,7 @@ class Linearization:
             tau = self.time_constant_s
             sys = sys * control.ss(-1.0 / tau, 1.0 / tau, 1.0, 0.0)
         if self.include_delay:
-            ad, bd, cd, dd = _pade_ss(self.delay_s, self.pade_order)
+            ad, bd, cd, dd = pade_matrices(self.delay_s, self.pade_order)
             sys = sys * control.ss(ad, bd, cd, dd)
         return sys
 
@@ -279,15 +281,6 @@ def trim(plant: PlantConfig, operating_point: OperatingPoint) -> Trim:
     )
 
 
-def _pade_ss(delay: float, order: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """State-space matrices of the Pade approximation of ``exp(-delay s)``."""
-    import control
-
-    num, den = control.pade(delay, order)
-    sys = control.ss(control.tf(num, den))
-    return np.asarray(sys.A), np.asarray(sys.B), np.asarray(sys.C), np.asarray(sys.D)
-
-
 def linearization(
     plant: PlantConfig | None = None,
     operating_point: OperatingPoint | None = None,
@@ -328,7 +321,7 @@ def linearization(
     # command chain: v = g_u u + g_x x_v  ->  delay  ->  (thruster lag)  ->  tau = B_plant f
     nv = 12
     if include_delay:
-        ad, bd, cd, dd = _pade_ss(1.5 * plant.control_period_s, pade_order)
+        ad, bd, cd, dd = pade_matrices(1.5 * plant.control_period_s, pade_order)
         k = ad.shape[0]
         a_d = np.kron(np.eye(6), ad)
         b_d = np.kron(np.eye(6), bd)

@@ -1,4 +1,4 @@
-"""The linear model closed by the kernel's own sampled controller: exact discretisation (issue 8.1).
+"""The linear model closed by the kernel's own sampled controller: exact discretisation.
 
 The continuous model of :func:`~uuv_envs.analysis.linearize` approximates the 400 Hz hold and the
 command delay by a Pade term and the PID in continuous time. That misses one effect that matters
@@ -17,7 +17,7 @@ trim, IAE of the stepped loop; ``tests/uuv_envs/analysis/test_sampled.py``): the
 steps are 0.288 %, 0.267 %, 0.470 % of the paper's 3 m for x, y, z (the derivative kick
 ``(kp + N kd) a`` binds) and 73 %, 38 %, 30 % of its 5 deg for roll, pitch, yaw. At 90 % of them
 (positions) and at 1 % (attitude) the linear IAE is within -0.11, +0.61, +0.16, +0.04, +0.04,
-+0.02 % of the compiled one; at the issue's 1 % the positions saturate and differ by -5.2, +19.4,
++0.02 % of the compiled one; at 1 % the positions saturate and differ by -5.2, +19.4,
 +12.6 %. With the step at 1 s the vehicle is not yet at the trim (yaw -5.5 % at 1 %).
 """
 
@@ -26,23 +26,13 @@ from __future__ import annotations
 import numpy as np
 
 from uuv_envs.analysis.linearize import Linearization
+from uuv_envs.analysis.lti import zoh
 from uuv_envs.gains import DOFS, GAIN_LABELS
 from uuv_envs.kernel.control import pid_weights
 from uuv_envs.params import PlantConfig
 from uuv_envs.validation import as_gain_array, check_choice, check_real
 
 __all__ = ["sampled_step_response", "saturation_free_amplitude"]
-
-
-def _zoh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    from scipy.linalg import expm
-
-    n, m = a.shape[0], b.shape[1]
-    blk = np.zeros((n + m, n + m))
-    blk[:n, :n] = a * dt
-    blk[:n, n:] = b * dt
-    e = expm(blk)
-    return e[:n, :n], e[:n, n:]
 
 
 def sampled_step_response(
@@ -162,7 +152,7 @@ def _closed_loop(
     c = np.zeros((6, 12 + n))
     c[:, :12] = c_v
     cdot = c @ a  # output rates (the outputs do not depend on the input directly)
-    phi, gam = _zoh(a, b, dt)
+    phi, gam = zoh(a, b, dt)
     alloc = th.allocation_matrix
     fw = pid_weights(plant.derivative_filter_rate, dt)
     nf = plant.derivative_filter_rate

@@ -1,7 +1,7 @@
 """uuv_envs.analysis.sampled: the exactly discretised linear closed loop against the compiled
-nonlinear simulation under the manual gains (issue 8: small steps within 2 % in IAE on every channel).
+nonlinear simulation under the manual gains (small steps within 2 % in IAE on every channel).
 
-At the issue's 1 % of the paper's steps the position loops saturate (the derivative kick
+At 1 % of the paper's steps the position loops saturate (the derivative kick
 ``(kp + N kd) a`` = 351 N for x against a 112.9 N capacity), so the positions are stepped at 90 %
 of the largest size at which no thruster command of the linear closed loop saturates (measured:
 0.29 %, 0.27 %, 0.47 % of 3 m for x, y, z); the attitude loops at 1 % (they saturate only above
@@ -23,8 +23,8 @@ from uuv_envs.tasks import STEP_AMPLITUDES  # noqa: E402
 
 T_STEP_S = 60.0
 DURATION_S = T_STEP_S + 19.0
-TOLERANCE = 0.02  # the issue's 2 % in IAE
-#: SPEC 1.2: pure-DOF capacity along the pseudo-inverse direction, N (z: downward, the smaller)
+TOLERANCE = 0.02  # 2 % in IAE
+#: The thrusters' pure-DOF capacity along the pseudo-inverse direction, N (z: downward, the smaller)
 CAPACITY_N = {"x": 112.9, "y": 104.7, "z": 145.4}
 
 
@@ -48,6 +48,7 @@ def test_one_percent_position_steps_saturate_on_the_derivative_kick(setup, dof):
     assert a_sat < 0.01 * STEP_AMPLITUDES[dof]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("dof", DOFS)
 def test_small_step_iae_matches_the_kernel(setup, dof):
     lin, base = setup
