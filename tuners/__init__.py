@@ -5,6 +5,8 @@
 >>> result.closing_of("tuned").completion_time_s
 """
 
+from tuners.catalogue import PLANS, get_plan, plan_names
+from tuners.closing import closing_evaluation
 from tuners.loop import StageContext, run_stage, stage_seed
 from tuners.optimizer import (
     Optimizer,
@@ -14,10 +16,11 @@ from tuners.optimizer import (
     register_family,
     register_optimizer,
 )
-from tuners.plans import PLANS, Plan, Stage, get_plan, load_plan, plan_names
+from tuners.plan_model import Plan, Stage
+from tuners.plan_toml import load_plan
 from tuners.propose import propose_plan
 from tuners.results import ClosingEvaluation, Evaluation, PlanResult, StageResult
-from tuners.runner import closing_evaluation, run_plan
+from tuners.runner import run_plan
 from tuners.space import SearchSpace
 
 __all__ = [

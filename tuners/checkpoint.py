@@ -15,13 +15,13 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from tuners.fileio import atomic_write_json
 from tuners.names import safe_file_name
 from tuners.results import SCHEMA_VERSION, StageResult
 
@@ -111,12 +111,7 @@ class StageStore:
 
     def save(self, result: StageResult, fingerprint: str) -> Path:
         """Write ``result`` atomically: a temporary file in the same folder, then a rename."""
-        self.folder.mkdir(parents=True, exist_ok=True)
-        path = self.path(result.stage)
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        tmp.write_text(json.dumps({"fingerprint": fingerprint, "result": result.to_dict()}, indent=1))
-        os.replace(tmp, path)
-        return path
+        return atomic_write_json(self.path(result.stage), {"fingerprint": fingerprint, "result": result.to_dict()}, indent=1)
 
     def load(self, stage_name: str, fingerprint: str) -> StageResult | None:
         """The stored stage if its fingerprint matches; None if absent, damaged or made otherwise."""

@@ -1,9 +1,13 @@
 """The one loop every optimiser runs through: budget, threshold stop, timing and the record.
 
-Backends only propose points (``ask``) and learn from results (``tell``); this loop maps their
-unit-cube points to gains, evaluates them through the batched compiled kernel, keeps the
+Backends only propose points (``ask``) and learn from results (``tell``, and ``observe`` for a
+stage's initial points); :func:`drive` maps their unit-cube points to gains, has the stage's
+environment evaluate them (the environment is the cost function:
+:meth:`uuv_envs.envs.GainTuningEnv.evaluate`, one batched kernel call per batch), keeps the
 simulation time and the optimiser time apart, records every evaluation and stops exactly at
 the budget or as soon as the best cost is strictly below the stage's threshold (SPEC 4.4).
+:func:`run_stage` is that loop for one backend; :mod:`tuners.multi_objective` drives it with a
+cost vector.
 """
 
 from __future__ import annotations
@@ -11,8 +15,8 @@ from __future__ import annotations
 import math
 import time
 import zlib
-from collections.abc import Mapping
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
@@ -20,15 +24,15 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 import uuv_envs  # noqa: F401  (registers the environments)
-from tuners.optimizer import Optimizer, check_optimizer_name, load_factory, validate_options
-from tuners.plans import Stage
+from tuners.optimizer import OPTIMIZER_METHODS, Optimizer, check_optimizer_name, load_factory, validate_options
+from tuners.plan_model import Stage
 from tuners.results import Evaluation, StageResult
 from tuners.space import SearchSpace
 from uuv_envs.envs import GainTuningEnv
 from uuv_envs.gains import loop_slice
 from uuv_envs.simulation import EpisodeBatch
 
-__all__ = ["StageContext", "run_stage", "stage_seed"]
+__all__ = ["StageContext", "Tally", "check_optimizer", "drive", "run_stage", "stage_seed"]
 
 
 def stage_seed(seed: int, stage_name: str) -> int:
@@ -91,16 +95,15 @@ class StageContext:
         """True if the environment's reward is ``-log_cost`` (square) rather than ``-cost``."""
         return bool(self.env.log_reward)
 
-    def evaluate(self, gains: np.ndarray) -> EpisodeBatch:
-        """Simulate tuned gains of shape (k, d) (physical units) in one batched call.
+    def evaluate(self, gains: np.ndarray, objectives: Sequence[object] | None = None) -> EpisodeBatch:
+        """The stage's cost of tuned gains of shape (k, d) (physical units), in one batched call.
 
-        Through the env's own :meth:`~uuv_envs.envs.GainTuningEnv.evaluate_gains`, so a stage's
-        ``scenarios``, ``aggregate`` and ``objective`` (in ``env_kwargs``) are what it is tuned on;
-        for a nominal env this is :func:`uuv_envs.simulate_batch` bit for bit.
+        The environment is the cost function (:meth:`~uuv_envs.envs.GainTuningEnv.evaluate`): a
+        stage's ``scenarios``, ``aggregate`` and ``objective`` (in ``env_kwargs``) are what it is
+        tuned on; for a nominal env this is :func:`uuv_envs.simulate_batch` bit for bit.
+        ``objectives`` asks for a cost vector per row (multi-objective stages).
         """
-        full = np.tile(self.base_gains, (gains.shape[0], 1))
-        full[:, self.stage.slots] = gains
-        return self.env.evaluate_gains(full)
+        return self.env.evaluate(gains, objectives)
 
 
 def _check_points(u: object, dim: int, name: str) -> np.ndarray:
@@ -111,6 +114,111 @@ def _check_points(u: object, dim: int, name: str) -> np.ndarray:
         bad = u[~np.isfinite(u) | (u < 0) | (u > 1)][:3]
         raise RuntimeError(f"Optimizer {name!r} asked for points outside the unit cube: {bad}.")
     return np.clip(u, 0.0, 1.0)
+
+
+@dataclass
+class Tally:
+    """What a stage's run has done so far: its evaluations, best cost, times (s) and stop reason.
+
+    ``opt_time_s`` starts with the time spent building the optimiser; the simulation time of a
+    batch and its optimiser time (ask plus tell) are shared equally by its evaluations.
+    """
+
+    evaluations: list = field(default_factory=list)
+    best: float = math.inf
+    sim_time_s: float = 0.0
+    opt_time_s: float = 0.0
+    stop_reason: str = "budget"
+
+
+#: ``row(index, gains, batch, i, sim_time_s, opt_time_s)``: the record of row ``i`` of a batch.
+RowBuilder = Callable[[int, np.ndarray, EpisodeBatch, int, float, float], Any]
+
+
+def check_optimizer(opt: object, name: str) -> None:
+    """Raise a TypeError if ``opt`` lacks a method of the :class:`~tuners.optimizer.Optimizer` contract."""
+    missing = [m for m in OPTIMIZER_METHODS if not callable(getattr(opt, m, None))]
+    if missing:
+        raise TypeError(
+            f"The optimizer {name!r} built a {type(opt).__name__}, which has no {', '.join(missing)} "
+            f"method{'s' if len(missing) > 1 else ''}; an optimizer must have {', '.join(OPTIMIZER_METHODS)} "
+            "(see tuners.Optimizer). 'observe' receives points evaluated outside 'ask' (a stage's initial points); "
+            "a backend that has no use for them says so and ignores them."
+        )
+
+
+def drive(
+    ctx: StageContext,
+    opt: Optimizer,
+    *,
+    name: str,
+    row: RowBuilder,
+    tally: Tally,
+    threshold: float | None = None,
+    objectives: Sequence[object] | None = None,
+    bar: Any = None,
+) -> Tally:
+    """Evaluate the stage's initial points (told by ``observe``), then ask and tell until the budget or the threshold.
+
+    The budget is met exactly; with a ``threshold`` the run stops at the first evaluation whose
+    cost is strictly below it (that batch is cut after it, and only that much is told). Every
+    evaluation goes to ``tally.evaluations`` as ``row(...)`` builds it.
+    """
+    budget = ctx.budget
+
+    def record(u: np.ndarray, ask_time: float, observed: bool) -> bool:
+        x = ctx.space.to_physical(u)
+        batch = ctx.evaluate(x, objectives)
+        tally.sim_time_s += batch.wall_time_s
+        cut, hit = len(u), False
+        if threshold is not None:
+            for i in range(len(u)):
+                if batch.cost[i] < threshold:
+                    cut, hit = i + 1, True
+                    break
+        t0 = time.perf_counter()
+        (opt.observe if observed else opt.tell)(u[:cut], batch.cost[:cut], batch.log_cost[:cut])
+        t_tell = time.perf_counter() - t0
+        tally.opt_time_s += t_tell
+        for i in range(cut):
+            index = len(tally.evaluations)
+            tally.evaluations.append(row(index, x[i], batch, i, batch.wall_time_s / cut, (ask_time + t_tell) / cut))
+            if batch.cost.ndim == 1:
+                tally.best = min(tally.best, float(batch.cost[i]))
+        if bar is not None:
+            bar.update(cut)
+            bar.set_postfix(best=f"{tally.best:.4g}", refresh=False)
+        return hit
+
+    hit = False
+    if ctx.stage.initial_points:
+        hit = record(ctx.space.to_unit(np.asarray(ctx.stage.initial_points)), 0.0, True)
+    while not hit and len(tally.evaluations) < budget:
+        t0 = time.perf_counter()
+        u = opt.ask(budget - len(tally.evaluations))
+        t_ask = time.perf_counter() - t0
+        tally.opt_time_s += t_ask
+        if u is None or len(u) == 0:
+            tally.stop_reason = "optimizer"
+            break
+        u = _check_points(u, ctx.dim, name)[: budget - len(tally.evaluations)]
+        hit = record(u, t_ask, False)
+    if hit:
+        tally.stop_reason = "threshold"
+    return tally
+
+
+def _evaluation(index: int, x: np.ndarray, batch: EpisodeBatch, i: int, sim_s: float, opt_s: float) -> Evaluation:
+    return Evaluation(
+        index=index,
+        gains=tuple(float(v) for v in x),
+        cost=float(batch.cost[i]),
+        log_cost=float(batch.log_cost[i]),
+        crashed=bool(batch.crashed[i]),
+        completed=bool(batch.completed[i]),
+        sim_time_s=sim_s,
+        opt_time_s=opt_s,
+    )
 
 
 def run_stage(
@@ -160,87 +268,30 @@ def run_stage(
     ctx.env.reset(seed=stage_seed(seed, stage.name))  # the scenarios' noise seeds follow the stage seed
     threshold = stage.cost_threshold
     budget = stage.max_evaluations
-    sseed = stage_seed(seed, stage.name)
-    evals: list[Evaluation] = []
-    best = math.inf
-    opt_time = t_load
-    sim_time = 0.0
-    stop_reason = "budget"
+    tally = Tally(opt_time_s=t_load)
     bar = None
     if progress:
         from tqdm.auto import tqdm
 
         bar = tqdm(total=budget, desc=f"{stage.name:>6} [{name}]", position=position, leave=True, unit="eval")
-
-    def record(u: np.ndarray, told: bool, opt: Optimizer, t_opt: float) -> bool:
-        """Evaluate points u (unit cube); record them; True if the threshold was reached."""
-        nonlocal best, sim_time, opt_time
-        x = ctx.space.to_physical(u)
-        batch = ctx.evaluate(x)
-        sim_time += batch.wall_time_s
-        cut = len(u)
-        hit = False
-        for i in range(len(u)):
-            if threshold is not None and batch.cost[i] < threshold:
-                cut, hit = i + 1, True
-                break
-        t0 = time.perf_counter()
-        if told:
-            opt.tell(u[:cut], batch.cost[:cut], batch.log_cost[:cut])
-        else:
-            observe = getattr(opt, "observe", None)
-            if observe is not None:
-                observe(u[:cut], batch.cost[:cut], batch.log_cost[:cut])
-        t_opt += time.perf_counter() - t0
-        opt_time += time.perf_counter() - t0
-        for i in range(cut):
-            evals.append(
-                Evaluation(
-                    index=len(evals),
-                    gains=tuple(float(v) for v in x[i]),
-                    cost=float(batch.cost[i]),
-                    log_cost=float(batch.log_cost[i]),
-                    crashed=bool(batch.crashed[i]),
-                    completed=bool(batch.completed[i]),
-                    sim_time_s=batch.wall_time_s / cut,
-                    opt_time_s=t_opt / cut,
-                )
-            )
-            best = min(best, float(batch.cost[i]))
-        if bar is not None:
-            bar.update(cut)
-            bar.set_postfix(best=f"{best:.4g}", refresh=False)
-        return hit
-
     # one BLAS thread: small matrices, and results that do not depend on the thread count
     t0 = time.perf_counter()
     with threadpool_limits(limits=1):
-        opt = factory(context=ctx, seed=sseed, **options)
-        opt_time += time.perf_counter() - t0
+        opt = factory(context=ctx, seed=stage_seed(seed, stage.name), **options)
+        tally.opt_time_s += time.perf_counter() - t0
         try:
-            hit = False
-            if stage.initial_points:
-                pts = ctx.space.to_unit(np.asarray(stage.initial_points)[: budget])
-                hit = record(pts, False, opt, 0.0)
-            while not hit and len(evals) < budget:
-                t0 = time.perf_counter()
-                u = opt.ask(budget - len(evals))
-                t_ask = time.perf_counter() - t0
-                opt_time += t_ask
-                if u is None or len(u) == 0:
-                    stop_reason = "optimizer"
-                    break
-                u = _check_points(u, ctx.dim, name)[: budget - len(evals)]
-                hit = record(u, True, opt, t_ask)
-            if hit:
-                stop_reason = "threshold"
+            check_optimizer(opt, name)
+            drive(ctx, opt, name=name, row=_evaluation, tally=tally, threshold=threshold, bar=bar)
         finally:
             t0 = time.perf_counter()
-            opt.close()
-            opt_time += time.perf_counter() - t0
+            close = getattr(opt, "close", None)
+            if callable(close):
+                close()
+            tally.opt_time_s += time.perf_counter() - t0
             if bar is not None:
                 bar.close()
 
+    evals = tally.evaluations
     costs = np.array([e.log_cost for e in evals])
     bi = int(np.argmin(costs)) if len(evals) else -1
     best_gains = evals[bi].gains if evals else tuple(ctx.base_gains[stage.slots])
@@ -262,8 +313,8 @@ def run_stage(
         cost_threshold=threshold,
         threshold_reached=bool(threshold is not None and best_cost < threshold),
         max_evaluations=budget,
-        stop_reason=stop_reason,
-        sim_time_s=sim_time,
-        opt_time_s=opt_time,
+        stop_reason=tally.stop_reason,
+        sim_time_s=tally.sim_time_s,
+        opt_time_s=tally.opt_time_s,
         wall_time_s=time.perf_counter() - t_start,
     )

@@ -3,12 +3,14 @@
 :func:`run_multi_objective_stage` tunes one :class:`~tuners.plans.Stage` whose objective is a
 vector of terms of :mod:`uuv_envs.objectives` (default: the tracking cost and the thrust
 effort) with ``optuna.samplers.NSGAIISampler`` (``"nsga2"``) or ``TPESampler`` in its
-multi-objective mode (``"tpe"``), by ask/tell. It keeps the conventions of
-:func:`tuners.loop.run_stage`: the stage's environment, search space and inherited gains
-(:class:`tuners.loop.StageContext`), the stage seed :func:`tuners.loop.stage_seed`, a budget met
-exactly, the stage's ``initial_points`` first, proposals in the unit cube, each batch simulated in
-one kernel call, and every evaluation recorded with its simulation and optimiser times. A
-multi-objective stage has no threshold stop (``cost_threshold`` is ignored).
+multi-objective mode (``"tpe"``), by ask/tell. The study runs through the loop of
+:func:`tuners.loop.run_stage` (:func:`tuners.loop.drive`): the stage's environment, search space
+and inherited gains (:class:`tuners.loop.StageContext`), the stage seed
+:func:`tuners.loop.stage_seed`, a budget met exactly, the stage's ``initial_points`` first,
+proposals in the unit cube, each batch costed by the environment in one kernel call
+(:meth:`uuv_envs.envs.GainTuningEnv.evaluate` with the objectives), and every evaluation recorded
+with its simulation and optimiser times. A multi-objective stage has no threshold stop
+(``cost_threshold`` is ignored).
 
 Pareto front and knee: the front is the set of evaluations no other evaluation dominates (at
 least as good in every objective and better in one; duplicates keep the first). The knee is the
@@ -20,7 +22,6 @@ balanced trade-off, independent of the objectives' units. Ties go to the earlies
 from __future__ import annotations
 
 import csv
-import json
 import math
 import platform
 import time
@@ -32,10 +33,11 @@ from typing import Any
 
 import numpy as np
 
-from tuners.loop import StageContext, stage_seed
-from tuners.plans import Stage
+from tuners.fileio import atomic_path, atomic_write_json, json_number
+from tuners.loop import StageContext, Tally, drive, stage_seed
+from tuners.plan_model import Stage
+from uuv_envs.episode import EpisodeBatch
 from uuv_envs.objectives import as_objective
-from uuv_envs.simulation import run_problem_batch
 from uuv_envs.validation import check_choice, check_int
 
 __all__ = [
@@ -161,6 +163,53 @@ def _make_sampler(sampler: str, seed: int, population_size: int):
     return optuna.samplers.TPESampler(seed=seed, multivariate=True, constant_liar=True)
 
 
+def _values(cost: np.ndarray, log_cost: np.ndarray, use_log: Sequence[bool]) -> np.ndarray:
+    """The cost vectors of a batch, (k, m): each objective's cost, or its log where ``use_log``."""
+    return np.column_stack([log_cost[:, j] if lg else cost[:, j] for j, lg in enumerate(use_log)])
+
+
+class _StudyOptimizer:
+    """An Optuna multi-objective study as an :class:`~tuners.optimizer.Optimizer` told cost vectors.
+
+    ``tell`` and ``observe`` receive the (k, m) ``cost`` and ``log_cost`` of
+    :meth:`uuv_envs.envs.GainTuningEnv.evaluate` with objectives; the sampler gets each
+    objective's cost, or its log for the square's eTxIAE, non-finite values as 1e308.
+    Observed points (a stage's initial points) become completed trials.
+    """
+
+    def __init__(self, study: Any, dim: int, batch: int, use_log: Sequence[bool]) -> None:
+        import optuna
+
+        self._optuna = optuna
+        self.study = study
+        self._names = [f"u{i}" for i in range(dim)]
+        self._dist = optuna.distributions.FloatDistribution(0.0, 1.0)
+        self._batch = batch
+        self._use_log = tuple(use_log)
+        self._pending: list = []
+
+    def _rows(self, cost: np.ndarray, log_cost: np.ndarray) -> list[list[float]]:
+        return [[float(a) if math.isfinite(a) else 1e308 for a in v] for v in _values(cost, log_cost, self._use_log)]
+
+    def ask(self, n: int) -> np.ndarray:
+        self._pending = [self.study.ask({nm: self._dist for nm in self._names}) for _ in range(min(self._batch, int(n)))]
+        return np.array([[t.params[nm] for nm in self._names] for t in self._pending])
+
+    def tell(self, x: np.ndarray, cost: np.ndarray, log_cost: np.ndarray) -> None:
+        for trial, v in zip(self._pending, self._rows(cost, log_cost)):
+            self.study.tell(trial, v)
+        self._pending = []
+
+    def observe(self, x: np.ndarray, cost: np.ndarray, log_cost: np.ndarray) -> None:
+        for u, v in zip(x, self._rows(cost, log_cost)):
+            self.study.add_trial(self._optuna.trial.create_trial(
+                params={nm: float(u[j]) for j, nm in enumerate(self._names)},
+                distributions={nm: self._dist for nm in self._names}, values=v))
+
+    def close(self) -> None:
+        self._pending = []
+
+
 def run_multi_objective_stage(
     stage: Stage,
     objectives: Sequence[object] = (None, "effort"),
@@ -211,75 +260,24 @@ def run_multi_objective_stage(
         raise ValueError(f"The 'objectives' parameter of {owner} must be a sequence of at least 2 objectives. "
                          f"Got {objectives!r} instead.")
     ctx = StageContext.build(stage, inherited)
-    env = ctx.env
-    objs = [as_objective(o, env.task, owner) for o in objectives]
-    use_log = [o.weights == (("etxiae", 1.0),) for o in objs]
-    ev = env.robust.evaluator if env.robust is not None else None
-    rng = env.np_random
-
-    def simulate(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-        full = np.tile(ctx.base_gains, (x.shape[0], 1))
-        full[:, stage.slots] = x
-        full = np.ascontiguousarray(full)
-        if ev is None:
-            b = run_problem_batch(full, env.problem)
-            vals = [o.evaluate(b, env.task, env.problem.plant) for o in objs]
-            cols = [lc if lg else c for (c, lc), lg in zip(vals, use_log)]
-            return np.column_stack(cols), b.crashed, b.completed, b.wall_time_s
-        res = ev.run(full, ev.draw_seeds(rng))
-        k, n = res.cost.shape
-        cols = []
-        for o, lg in zip(objs, use_log):
-            c, lc = o.evaluate(res.batch, env.task, ev.problem.plant)
-            cols.append(ev.aggregate.of_logs(lc.reshape(k, n)) if lg else ev.aggregate(c.reshape(k, n)))
-        values = np.column_stack([np.atleast_1d(v) for v in cols])
-        return values, res.crashed.any(axis=1), res.completed.all(axis=1), res.batch.wall_time_s
-
-    budget = stage.max_evaluations
+    objs = [as_objective(o, ctx.env.task, owner) for o in objectives]
+    use_log = tuple(o.weights == (("etxiae", 1.0),) for o in objs)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     t0 = time.perf_counter()
     study = optuna.create_study(
         directions=["minimize"] * len(objs), sampler=_make_sampler(sampler, stage_seed(seed, stage.name), population_size)
     )
-    names = [f"u{i}" for i in range(ctx.dim)]
-    dist = optuna.distributions.FloatDistribution(0.0, 1.0)
-    opt_time = time.perf_counter() - t0
-    sim_time = 0.0
-    evals: list[MultiObjectiveEvaluation] = []
+    opt = _StudyOptimizer(study, ctx.dim, batch, use_log)
+    tally = Tally(opt_time_s=time.perf_counter() - t0)
 
-    def record(u: np.ndarray, trials: list | None, t_opt: float) -> None:
-        nonlocal sim_time, opt_time
-        x = ctx.space.to_physical(u)
-        values, crashed, completed, wall = simulate(x)
-        sim_time += wall
-        t1 = time.perf_counter()
-        for i in range(len(u)):
-            v = [float(a) if math.isfinite(a) else 1e308 for a in values[i]]
-            if trials is None:
-                study.add_trial(optuna.trial.create_trial(
-                    params={nm: float(u[i, j]) for j, nm in enumerate(names)},
-                    distributions={nm: dist for nm in names}, values=v))
-            else:
-                study.tell(trials[i], v)
-        t_tell = time.perf_counter() - t1
-        opt_time += t_tell
-        for i in range(len(u)):
-            evals.append(MultiObjectiveEvaluation(
-                index=len(evals), gains=tuple(float(g) for g in x[i]), costs=tuple(float(a) for a in values[i]),
-                crashed=bool(crashed[i]), completed=bool(completed[i]),
-                sim_time_s=wall / len(u), opt_time_s=(t_opt + t_tell) / len(u)))
+    def row(index: int, x: np.ndarray, b: EpisodeBatch, i: int, sim_s: float, opt_s: float) -> MultiObjectiveEvaluation:
+        return MultiObjectiveEvaluation(
+            index=index, gains=tuple(float(g) for g in x), costs=tuple(float(a) for a in _values(b.cost, b.log_cost, use_log)[i]),
+            crashed=bool(b.crashed[i]), completed=bool(b.completed[i]), sim_time_s=sim_s, opt_time_s=opt_s)
 
-    if stage.initial_points:
-        record(ctx.space.to_unit(np.asarray(stage.initial_points)[:budget]), None, 0.0)
-    while len(evals) < budget:
-        t1 = time.perf_counter()
-        k = min(batch, budget - len(evals))
-        trials = [study.ask({nm: dist for nm in names}) for _ in range(k)]
-        u = np.array([[t.params[nm] for nm in names] for t in trials])
-        t_ask = time.perf_counter() - t1
-        opt_time += t_ask
-        record(np.clip(u, 0.0, 1.0), trials, t_ask)
-
+    drive(ctx, opt, name=f"mo:{sampler}", row=row, tally=tally, objectives=objs)
+    evals = tally.evaluations
+    budget = stage.max_evaluations
     costs = np.array([e.costs for e in evals])
     front = pareto_front(costs)
     knee = knee_point(costs, front)
@@ -290,7 +288,7 @@ def run_multi_objective_stage(
         objectives=tuple(("ln " if lg else "") + o.label for o, lg in zip(objs, use_log)),
         loops=stage.loops, evaluations=tuple(evals), front=tuple(int(i) for i in front), knee_index=knee,
         knee_gains=tuple(float(v) for v in full), max_evaluations=budget,
-        sim_time_s=sim_time, opt_time_s=opt_time, wall_time_s=time.perf_counter() - t_start,
+        sim_time_s=tally.sim_time_s, opt_time_s=tally.opt_time_s, wall_time_s=time.perf_counter() - t_start,
     )
 
 
@@ -331,14 +329,9 @@ def save_front_figure(result: MultiObjectiveResult, path: str | Path) -> Path:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
     return path
-
-
-def _num(v: float) -> float | str:
-    v = float(v)
-    return v if math.isfinite(v) else ("inf" if v > 0 else ("-inf" if v < 0 else "nan"))
 
 
 def _versions() -> dict[str, str | None]:
@@ -354,7 +347,7 @@ def _versions() -> dict[str, str | None]:
 
 def _point(result: MultiObjectiveResult, i: int) -> dict[str, Any]:
     e = result.evaluations[i]
-    return {"index": i, "costs": [_num(v) for v in e.costs], "gains": list(e.gains), "crashed": e.crashed,
+    return {"index": i, "costs": [json_number(v) for v in e.costs], "gains": list(e.gains), "crashed": e.crashed,
             "completed": e.completed}
 
 
@@ -375,8 +368,7 @@ def save_front(result: MultiObjectiveResult, folder: str | Path, *, extra: Mappi
 
     def write_csv(name: str, idx: Sequence[int]) -> Path:
         path = folder / name
-        tmp = path.with_name(f".{name}.tmp")
-        with tmp.open("w", newline="") as fh:
+        with atomic_path(path) as tmp, tmp.open("w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(["index", *obj_cols, "knee", "on_front", "crashed", "completed", *gain_cols])
             front = set(result.front)
@@ -384,7 +376,6 @@ def save_front(result: MultiObjectiveResult, folder: str | Path, *, extra: Mappi
                 e = result.evaluations[i]
                 w.writerow([i, *(repr(float(v)) for v in e.costs), i == result.knee_index, i in front, e.crashed,
                             e.completed, *(repr(float(g)) for g in e.gains)])
-        tmp.replace(path)
         return path
 
     paths = [write_csv("front.csv", result.front), write_csv("evaluations.csv", range(len(result.evaluations)))]
@@ -407,10 +398,6 @@ def save_front(result: MultiObjectiveResult, folder: str | Path, *, extra: Mappi
         "knee": {**_point(result, result.knee_index), "full_gains": list(result.knee_gains)},
         **dict(extra or {}),
     }
-    path = folder / "front.json"
-    tmp = path.with_name(".front.json.tmp")
-    tmp.write_text(json.dumps(payload, indent=1))
-    tmp.replace(path)
-    paths.append(path)
+    paths.append(atomic_write_json(folder / "front.json", payload, indent=1))
     paths.append(save_front_figure(result, folder / "front.png"))
     return paths

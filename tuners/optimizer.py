@@ -36,6 +36,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = [
     "Optimizer",
+    "OPTIMIZER_METHODS",
     "OptimizerContext",
     "register_optimizer",
     "register_family",
@@ -65,14 +66,23 @@ class Optimizer(Protocol):
     (backends that work one point at a time return ``k = 1``; batch-capable backends return
     up to ``n``). ``tell(x, cost, log_cost)`` reports the results of points previously asked,
     in the same order: ``cost`` (finite or, for the square task, possibly a huge float) and
-    ``log_cost`` (its natural log, always finite). ``close()`` releases resources.
+    ``log_cost`` (its natural log, always finite). ``observe(x, cost, log_cost)`` reports points
+    the backend did not ask for, evaluated before any ask (a stage's ``initial_points``); each
+    backend decides what honouring them means (add them to its data, start its search from the
+    best one, ...) and one that ignores them says so. ``close()`` releases resources.
     """
 
     def ask(self, n: int) -> np.ndarray: ...
 
     def tell(self, x: np.ndarray, cost: np.ndarray, log_cost: np.ndarray) -> None: ...
 
+    def observe(self, x: np.ndarray, cost: np.ndarray, log_cost: np.ndarray) -> None: ...
+
     def close(self) -> None: ...
+
+
+#: The methods of the :class:`Optimizer` contract, checked by the loop on every backend it builds.
+OPTIMIZER_METHODS: tuple[str, ...] = ("ask", "tell", "observe", "close")
 
 
 Factory = Callable[..., Optimizer]

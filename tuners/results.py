@@ -11,17 +11,11 @@ from typing import Any
 
 import numpy as np
 
+from tuners.fileio import atomic_write_json, json_number
+
 __all__ = ["Evaluation", "StageResult", "ClosingEvaluation", "ScenarioClosing", "PlanResult", "SCHEMA_VERSION"]
 
 SCHEMA_VERSION = 1
-
-
-def _num(v: float) -> float | str:
-    """JSON has no inf/nan: store them as strings."""
-    v = float(v)
-    if math.isfinite(v):
-        return v
-    return "inf" if v > 0 else ("-inf" if v < 0 else "nan")
 
 
 def _unnum(v: float | str) -> float:
@@ -92,9 +86,9 @@ class StageResult:
         d = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "evaluations"}
         d["n_evaluations"] = self.n_evaluations
         for k in ("best_cost", "best_log_cost"):
-            d[k] = _num(d[k])
+            d[k] = json_number(d[k])
         d["evaluations"] = [
-            {**asdict(e), "cost": _num(e.cost), "log_cost": _num(e.log_cost)} for e in self.evaluations
+            {**asdict(e), "cost": json_number(e.cost), "log_cost": json_number(e.log_cost)} for e in self.evaluations
         ]
         return d
 
@@ -132,7 +126,7 @@ class ClosingEvaluation:
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         for k in ("cost", "log_cost", "completion_time_s"):
-            d[k] = _num(d[k])
+            d[k] = json_number(d[k])
         return d
 
     @classmethod
@@ -210,10 +204,10 @@ class ScenarioClosing:
     def to_dict(self) -> dict[str, Any]:
         """JSON-able (inf as the string "inf")."""
         d = asdict(self)
-        d["completion_times_s"] = [_num(v) for v in self.completion_times_s]
+        d["completion_times_s"] = [json_number(v) for v in self.completion_times_s]
         for k in ("median_completion_s", "worst_completion_s", "worst_log_cost"):
-            d[k] = _num(d[k])
-        d["quantiles_s"] = {k: _num(v) for k, v in self.quantiles_s.items()}
+            d[k] = json_number(d[k])
+        d["quantiles_s"] = {k: json_number(v) for k, v in self.quantiles_s.items()}
         return d
 
     @classmethod
@@ -314,12 +308,7 @@ class PlanResult:
 
     def save(self, path: str | Path) -> Path:
         """Write the JSON record atomically (temporary file, then rename)."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(json.dumps(self.to_dict(), indent=1))
-        tmp.replace(path)
-        return path
+        return atomic_write_json(path, self.to_dict(), indent=1)
 
     @classmethod
     def load(cls, path: str | Path) -> PlanResult:

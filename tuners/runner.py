@@ -2,7 +2,7 @@
 
 The closing tests fly the final and the manual gains on the square: once on the nominal plant
 (the paper's performance table) and, when asked, over a held-out scenario set
-(:func:`tuners.robust.closing_over_scenarios`).
+(:mod:`tuners.closing`).
 """
 
 from __future__ import annotations
@@ -19,13 +19,14 @@ from typing import Any
 
 import numpy as np
 
+from tuners.catalogue import get_plan
 from tuners.checkpoint import StageStore, stage_fingerprint
+from tuners.closing import check_closing_scenarios, closing_evaluation, closing_over_scenarios
 from tuners.loop import run_stage
 from tuners.optimizer import check_optimizer_name, check_options
-from tuners.plans import Plan, Stage, check_plan, get_plan
+from tuners.plan_model import Plan, Stage, check_plan
 from tuners.results import ClosingEvaluation, PlanResult, ScenarioClosing, StageResult
-from tuners.robust import check_closing_scenarios, closing_over_scenarios
-from uuv_envs import MANUAL_GAINS, SquareTask, simulate
+from uuv_envs import MANUAL_GAINS
 from uuv_envs.gains import loop_slice
 
 __all__ = ["run_plan", "closing_evaluation", "assemble_gains", "single_thread_env", "worker_init"]
@@ -133,21 +134,6 @@ def assemble_gains(plan: Plan, results: Mapping[str, StageResult]) -> np.ndarray
     return g
 
 
-def closing_evaluation(gains: np.ndarray, label: str, *, cap_s: float = 300.0) -> ClosingEvaluation:
-    """Fly ``gains`` on the square path with a ``cap_s`` cap (the paper's performance table)."""
-    ep = simulate(gains, SquareTask(max_duration_s=cap_s))
-    return ClosingEvaluation(
-        label=label,
-        gains=tuple(float(v) for v in gains),
-        cost=ep.cost,
-        log_cost=ep.log_cost,
-        completed=ep.completed,
-        completion_time_s=ep.completion_time_s,
-        crashed=ep.crashed,
-        cap_s=cap_s,
-    )
-
-
 def run_plan(
     plan: Plan | str,
     optimizer: str = "gp-bo",
@@ -196,7 +182,7 @@ def run_plan(
     closing_scenarios : str, optional
         A scenario set name (:data:`uuv_envs.scenarios.SET_NAMES`, e.g. ``'all'``): the final and
         the manual gains are also flown on the square over ``closing_n`` scenarios of it, sampled
-        with ``closing_seed``, in one batched call each (:func:`tuners.robust.closing_over_scenarios`),
+        with ``closing_seed``, in one batched call each (:func:`tuners.closing.closing_over_scenarios`),
         into :attr:`PlanResult.scenario_closing`. None (default): no scenario closing. The cap
         is ``closing_cap_s`` (300 s when that is None).
     closing_n : int, optional

@@ -28,6 +28,9 @@ class Factory:
     def ask(self, n: int) -> np.ndarray:
         raise DeliberateError(MESSAGE)
 
+    def observe(self, x, cost, log_cost) -> None:  # pragma: no cover - no initial points here
+        pass
+
     def tell(self, x, cost, log_cost) -> None:  # pragma: no cover - never reached
         pass
 
@@ -43,6 +46,9 @@ class Dies:
 
     def ask(self, n: int) -> np.ndarray:
         os._exit(3)
+
+    def observe(self, x, cost, log_cost) -> None:  # pragma: no cover - no initial points here
+        pass
 
     def tell(self, x, cost, log_cost) -> None:  # pragma: no cover - never reached
         pass
@@ -63,6 +69,9 @@ class Flaky:
         if flag and os.path.exists(flag):
             raise DeliberateError(MESSAGE)
         return self._rng.random((int(n), self._dim))
+
+    def observe(self, x, cost, log_cost) -> None:  # pragma: no cover - no initial points here
+        pass
 
     def tell(self, x, cost, log_cost) -> None:
         pass

@@ -240,3 +240,82 @@ def test_unknown_backend_option_is_refused_by_name_with_the_valid_ones(name):
     need_backend(name)
     with pytest.raises(ValueError, match=r"'no_such_option' is not an option of .*its options are"):
         tuners.make_optimizer(name, context=synthetic_context(), seed=0, no_such_option=1)
+
+
+# --------------------------------------------------------------------------- observe: a stage's initial points
+
+#: Backends checked for ``observe`` beyond the fixture's (skipped when their library is missing).
+OBSERVERS = (*BACKENDS, "nevergrad:TwoPointsDE", "scipy:Nelder-Mead", "optuna:RandomSampler")
+
+
+def _build(name, dim=3, budget=20):
+    if name.startswith("nevergrad:"):
+        pytest.importorskip("nevergrad")
+    need_backend(name)
+    return tuners.make_optimizer(name, context=synthetic_context(dim, budget), seed=0, **FAST_OPTIONS.get(name, {}))
+
+
+@pytest.mark.parametrize("name", OBSERVERS)
+def test_every_backend_has_observe_and_is_an_optimizer(name):
+    opt = _build(name)
+    try:
+        assert isinstance(opt, tuners.Optimizer)
+        assert callable(getattr(opt, "observe", None))
+        assert opt.observe.__doc__ or type(opt).observe is type(opt).tell  # says what it does, or it is tell
+    finally:
+        opt.close()
+
+
+@pytest.mark.parametrize("name", OBSERVERS)
+def test_after_observing_the_optimum_every_backend_runs_on_within_the_contract(name):
+    """Synthetic: the optimum observed first (as the loop does with initial points), then ask/tell to the budget."""
+    opt = _build(name, budget=12)
+    best = np.full((1, 3), 0.3)  # the quadratic's minimum, cost 0
+    done = 1
+    try:
+        opt.observe(best, quadratic(best), np.log(quadratic(best) + 1e-12))
+        while done < 12:
+            u = np.asarray(opt.ask(12 - done))
+            assert u.ndim == 2 and u.shape[1] == 3 and 1 <= len(u) <= 12 - done
+            assert u.min() >= 0.0 and u.max() <= 1.0
+            c = quadratic(u)
+            opt.tell(u, c, np.log(c + 1e-12))
+            done += len(u)
+    finally:
+        opt.close()
+    assert done == 12
+
+
+@pytest.mark.parametrize("name", ["gp-bo", "bo", "tpe", "cmaes", "random", "scipy:Powell", "nevergrad:TwoPointsDE"])
+def test_a_stage_starting_at_good_gains_never_ends_worse_than_them(name):
+    if name.startswith("nevergrad:"):
+        pytest.importorskip("nevergrad")
+    good = (1.2, 0.05, 0.6)
+    st = short_step("roll", max_evaluations=8, initial_points=(good,))
+    r = tuners.run_stage(st, name, seed=0)
+    assert r.evaluations[0].gains == good
+    assert r.best_cost <= r.evaluations[0].cost and r.n_evaluations == 8
+
+
+def test_cmaes_starts_its_search_at_the_best_observed_point():
+    opt = _build("cmaes", budget=40)
+    pts = np.array([[0.5, 0.5, 0.5], [0.9, 0.85, 0.9], [0.1, 0.2, 0.1]])
+    c = np.array([3.0, 1.0, 2.0])
+    opt.observe(pts, c, np.log(c))
+    u = np.vstack([opt.ask(100) for _ in range(1)])
+    far = np.vstack([_build("cmaes", budget=40).ask(100)])
+    assert np.linalg.norm(u.mean(axis=0) - pts[1]) < np.linalg.norm(far.mean(axis=0) - pts[1])
+    assert np.linalg.norm(u.mean(axis=0) - pts[1]) < 0.25
+    c2 = quadratic(u)
+    opt.tell(u, c2, np.log(c2))
+    with pytest.raises(RuntimeError, match="before the first ask"):
+        opt.observe(pts, c, np.log(c))
+
+
+def test_nevergrad_is_told_the_observed_points():
+    pytest.importorskip("nevergrad")
+    opt = _build("nevergrad:TwoPointsDE")
+    pts = np.array([[0.3, 0.3, 0.3], [0.6, 0.1, 0.9]])
+    opt.observe(pts, quadratic(pts), np.log(quadratic(pts) + 1e-12))
+    assert opt.optimizer.num_tell == 2
+    np.testing.assert_allclose(opt.optimizer.provide_recommendation().value, pts[0])

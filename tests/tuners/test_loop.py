@@ -153,11 +153,10 @@ def test_initial_points_are_evaluated_first_and_counted(name):
     assert all(e.gains not in pts for e in r.evaluations[4:])
 
 
-def test_initial_points_beyond_the_budget_are_cut():
+def test_initial_points_beyond_the_budget_are_refused_before_any_run():
     pts = tuple((float(i), 1.0, 1.0) for i in range(5))
-    r = run_stage(short_step("roll", max_evaluations=3, initial_points=pts), "gp-bo", seed=0)
-    assert r.n_evaluations == 3 and r.stop_reason == "budget"
-    np.testing.assert_allclose([e.gains for e in r.evaluations], pts[:3])
+    with pytest.raises(ValueError, match=r"holds 5 points, more than its budget 'max_evaluations' = 3"):
+        short_step("roll", max_evaluations=3, initial_points=pts)
 
 
 def test_an_initial_point_below_the_threshold_stops_the_stage():
@@ -188,6 +187,7 @@ class _Scripted:
     def __init__(self, *, context, seed, script):
         self.script = list(script)
         self.told = []
+        self.observed = []
         self.closed = False
         _Scripted.last = self
 
@@ -196,6 +196,9 @@ class _Scripted:
 
     def tell(self, x, cost, log_cost):
         self.told.append((np.array(x), np.array(cost), np.array(log_cost)))
+
+    def observe(self, x, cost, log_cost):
+        self.observed.append((np.array(x), np.array(cost), np.array(log_cost)))
 
     def close(self):
         self.closed = True
@@ -268,6 +271,56 @@ def test_the_threshold_cut_tells_only_the_evaluated_points(scripted):
     r = run_stage(st, scripted, options={"script": [pts]})
     assert r.n_evaluations == 2 and r.stop_reason == "threshold"
     assert len(_Scripted.last.told[0][0]) == 2
+
+
+def test_initial_points_are_observed_not_told(scripted):
+    pts = ((1.0, 0.5, 2.0), (4.0, 4.0, 4.0))
+    r = run_stage(short_step(max_evaluations=4, initial_points=pts), scripted, options={"script": [np.full((2, 3), 0.5)]})
+    (x, cost, _), = _Scripted.last.observed
+    np.testing.assert_allclose(x, np.asarray(pts) / 5.0)  # the unit cube of the box [0, 5]^3
+    np.testing.assert_array_equal(cost, [e.cost for e in r.evaluations[:2]])
+    assert [len(t[0]) for t in _Scripted.last.told] == [2]
+
+
+class _NoObserve:
+    def __init__(self, *, context, seed):
+        self.closed = False
+        _NoObserve.last = self
+
+    def ask(self, n):
+        return np.full((1, 3), 0.5)
+
+    def tell(self, x, cost, log_cost):
+        pass
+
+    def close(self):
+        self.closed = True
+
+
+def test_a_backend_without_observe_is_refused_with_a_type_error():
+    name = "test-no-observe-backend"
+    tuners.register_optimizer(name, _NoObserve)
+    try:
+        with pytest.raises(TypeError, match=r"'test-no-observe-backend'.*_NoObserve.*no observe method.*initial points"):
+            run_stage(short_step(max_evaluations=3), name)
+        assert _NoObserve.last.closed
+    finally:
+        _REGISTRY.pop(name, None)
+
+
+def test_the_loop_costs_points_through_the_environment():
+    st = Stage(name="sq", env_id="UUVSquare", env_kwargs=SHORT_SQUARE, loops=("z", "yaw"), max_evaluations=3)
+    ctx = StageContext.build(st, inherited={"x": np.array([1.0, 0.1, 2.0])})
+    x = np.random.default_rng(0).random((3, 6)) * 4.0
+    a = ctx.evaluate(x)
+    full = np.tile(ctx.base_gains, (3, 1))
+    full[:, st.slots] = x
+    b = tuners.loop.StageContext.build(st, inherited={"x": np.array([1.0, 0.1, 2.0])}).env.evaluate_gains(full)
+    np.testing.assert_array_equal(a.cost, b.cost)
+    np.testing.assert_array_equal(a.log_cost, b.log_cost)
+    assert full[0, 0] == 1.0 and full[0, 2] == 2.0  # the inherited x loop is in the context
+    with pytest.raises(ValueError, match="'actions'"):
+        ctx.evaluate(np.full((2, 5), 1.0))
 
 
 # --------------------------------------------------------------------------- context, space, progress

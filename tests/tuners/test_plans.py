@@ -368,3 +368,56 @@ def test_unreadable_plan_file(tmp_path):
         load_plan(tmp_path / "missing.toml")
     with pytest.raises(ValueError, match="cannot be read"):
         load_plan(tmp_path)  # a folder
+
+
+# --------------------------------------------------------------------------- budgets, initial points, suffixes
+
+
+def _one_stage(budget: int, points: int = 0) -> Plan:
+    init = tuple((1.0 + i, 0.1, 0.5) for i in range(points))
+    return Plan(name="p", stages=(Stage(name="s", env_id="UUVStep-yaw", max_evaluations=budget, initial_points=init),))
+
+
+@pytest.mark.parametrize("budget", [1, 2, 4, 5, 6, 9])
+@pytest.mark.parametrize("scale", [0.001, 0.25, 0.5, 0.9, 1.0])
+def test_a_scaled_down_budget_never_exceeds_the_stage_budget_nor_goes_below_1(budget, scale):
+    for minimum in (1, 5):
+        n = _one_stage(budget).with_budget_scale(scale, minimum=minimum).stages[0].max_evaluations
+        assert 1 <= n <= budget
+        assert n >= min(budget, minimum)
+    assert _one_stage(4).with_budget_scale(0.5).stages[0].max_evaluations == 4  # not raised to the minimum 5
+
+
+def test_a_scaled_budget_keeps_room_for_the_initial_points():
+    assert _one_stage(20, points=8).with_budget_scale(0.1).stages[0].max_evaluations == 8
+    assert _one_stage(20, points=3).with_budget_scale(2.0).stages[0].max_evaluations == 40
+
+
+@pytest.mark.parametrize("minimum", [0, -1, 1.5, True])
+def test_budget_scale_refuses_a_bad_minimum(minimum):
+    with pytest.raises(ValueError, match="'minimum'"):
+        _one_stage(10).with_budget_scale(0.5, minimum=minimum)
+
+
+def test_initial_points_beyond_the_budget_are_an_error_naming_both_numbers():
+    with pytest.raises(ValueError, match=r"'initial_points'.*holds 3 points.*'max_evaluations' = 2"):
+        _one_stage(2, points=3)
+    assert len(_one_stage(3, points=3).stages[0].initial_points) == 3  # as many as the budget is fine
+
+
+@pytest.mark.parametrize("name", ["PLAN.TOML", "plan.Toml", "plan.toml"])
+def test_plan_files_are_recognised_whatever_the_case_of_their_suffix(tmp_path, name):
+    path = tmp_path / name
+    path.write_text(SMALL_PLAN)
+    assert get_plan(str(path)) == _small_plan_objects()
+
+
+def test_the_plan_modules_keep_their_public_names():
+    import tuners.plans as plans
+    import tuners.robust as robust
+
+    for name in ("Stage", "Plan", "PLANS", "get_plan", "load_plan", "plan_from_dict", "plan_names", "check_plan"):
+        assert hasattr(plans, name), name
+    for name in ("paper_staged_robust", "square_robust", "closing_over_scenarios", "check_closing_scenarios"):
+        assert hasattr(robust, name), name
+    assert not hasattr(robust, "run_robust_plan") and not hasattr(robust, "stage_with")

@@ -99,3 +99,31 @@ def test_save_overwrites(small_result, tmp_path):
     path.write_text("old")
     small_result.save(path)
     assert PlanResult.load(path) == small_result
+
+
+def test_the_record_is_json_with_one_space_indent_and_no_temporary_file_left(small_result, tmp_path):
+    path = small_result.save(tmp_path / "result.json")
+    assert path.read_text() == json.dumps(small_result.to_dict(), indent=1)
+    assert [p.name for p in tmp_path.iterdir()] == ["result.json"]
+
+
+def test_save_replaces_a_symlink_instead_of_writing_through_it(small_result, tmp_path):
+    elsewhere = tmp_path / "elsewhere.json"
+    elsewhere.write_text("keep")
+    (tmp_path / "run").mkdir()
+    link = tmp_path / "run" / "result.json"
+    link.symlink_to(elsewhere)
+    small_result.save(link)
+    assert elsewhere.read_text() == "keep" and not link.is_symlink()
+    assert PlanResult.load(link) == small_result
+
+
+def test_a_stage_checkpoint_is_written_atomically_in_the_same_form(small_result, tmp_path):
+    from tuners.checkpoint import StageStore
+
+    store = StageStore(tmp_path)
+    st = small_result.stages[0]
+    path = store.save(st, "abc")
+    assert path.read_text() == json.dumps({"fingerprint": "abc", "result": st.to_dict()}, indent=1)
+    assert [p.name for p in (tmp_path / "stages").iterdir()] == [path.name]
+    assert store.load(st.stage, "abc") == st

@@ -95,5 +95,19 @@ class CMAES:
                 self.restarts += 1
                 self._new(self._rng.random(self._dim))
 
+
+    def observe(self, x: np.ndarray, cost: np.ndarray, log_cost: np.ndarray) -> None:
+        """Start from the best observed point (a stage's initial points): a fresh strategy centred on it.
+
+        Sigma and the population are unchanged; the points themselves are not told (CMA-ES is told
+        only whole generations of its own samples). Called before any ask, as the loop does.
+        """
+        x = np.asarray(x, dtype=float)
+        if len(x) == 0:
+            return
+        if self._asked or self._told or self._cma.generation > 0 or self.restarts:
+            raise RuntimeError("CMAES.observe must come before the first ask (it sets the starting mean).")
+        self._new(np.clip(x[int(np.argmin(np.asarray(log_cost, dtype=float)))], 0.0, 1.0))
+
     def close(self) -> None:
         pass

@@ -353,6 +353,21 @@ class Nevergrad:
             for v in np.asarray(log_cost, dtype=float).ravel():
                 self.optimizer.tell(self._pending.pop(0), float(v))
 
+
+    def observe(self, x: np.ndarray, cost: np.ndarray, log_cost: np.ndarray) -> None:
+        """Tell nevergrad points it did not ask (a stage's initial points), with their ``log_cost``.
+
+        An optimiser that refuses points it did not ask (``TellNotAskedNotSupportedError``)
+        ignores them; they still count in the stage's budget and its best.
+        """
+        ng = _import_nevergrad()
+        with _quiet():
+            for row, v in zip(np.clip(np.asarray(x, dtype=float), 0.0, 1.0), np.asarray(log_cost, dtype=float).ravel()):
+                try:
+                    self.optimizer.tell(self.optimizer.parametrization.spawn_child(new_value=row), float(v))
+                except ng.errors.TellNotAskedNotSupportedError:
+                    return
+
     def close(self) -> None:
         """Forget the points asked but not told (a threshold stop); nevergrad holds no other resource."""
         self._pending.clear()

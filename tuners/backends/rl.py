@@ -183,6 +183,14 @@ class RL:
         value = float(log_cost[0] if self._log_reward else cost[0])
         self._proxy.tells.put(-value)
 
+
+    def observe(self, x: np.ndarray, cost: np.ndarray, log_cost: np.ndarray) -> None:
+        """Ignore points evaluated outside ask (a stage's initial points): the agent learns from its own actions.
+
+        Its replay buffer holds the agent's transitions, with the agent's action noise; the points
+        still count in the stage's budget and its best.
+        """
+
     def close(self) -> None:
         if self._thread is not None and self._thread.is_alive():
             self._proxy.tells.put(_STOP)

@@ -246,6 +246,16 @@ class ScipyLocal:
         self._value = float(log_cost[0])
         self._pending = None
 
+
+    def observe(self, x: np.ndarray, cost: np.ndarray, log_cost: np.ndarray) -> None:
+        """Remember points evaluated outside ask (a stage's initial points) and their ``log_cost``.
+
+        A local run that reaches one of them exactly takes its value without an evaluation; the
+        first run still starts where ``x0`` says.
+        """
+        for row, v in zip(np.clip(np.asarray(x, dtype=float), 0.0, 1.0), np.asarray(log_cost, dtype=float).ravel()):
+            self._cache[row.tobytes()] = float(v)
+
     def close(self) -> None:
         """Unwind the suspended solver (no thread exists; nothing can be left waiting).
 

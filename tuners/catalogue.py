@@ -1,0 +1,226 @@
+"""The built-in plans, by name (:data:`PLANS`), and :func:`get_plan` (a name or a TOML path).
+
+* ``paper-staged`` and ``paper-simultaneous``: exactly as the paper ran them (SPEC 5.5): the
+  roll, pitch and yaw steps at 200 evaluations each with every other gain at zero, then the x, y
+  and z steps at 100 each with the tuned attitude gains and the other position loops at zero;
+  and all 18 gains on the square path, 1000 evaluations.
+* ``paper-staged-robust`` and ``paper-simultaneous-robust``: the same stages on a training
+  scenario set with a CVaR cost (:func:`paper_staged_robust`, :func:`square_robust`); the
+  ``env_kwargs`` carry the serialisable ``{"name", "n", "seed"}`` form, so that a plan, its TOML
+  and its checkpoint fingerprint hold the whole definition. The training sets are sampled with
+  seed 0 and the held-out closing sets (:mod:`tuners.closing`) with another.
+* ``paper-staged-local``: the paper's six stages, budgets and thresholds, each stage's box a
+  :class:`~tuners.local_box.LocalBox` around the model-based gains (factor 4, log scale) and the
+  model-based gains evaluated first.
+* ``proposed``: what :func:`tuners.propose_plan` proposes for VITA-1 from the analysis of the
+  manual gains, shipped as ``tuners/data/proposed.toml``.
+
+The last two are built on first use (the model-based design takes about 10 s), so importing
+:mod:`tuners` stays fast.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from collections.abc import Callable, Iterator, MutableMapping
+from dataclasses import replace
+from importlib.resources import files
+from typing import Any
+
+from tuners.local_box import AROUND, LocalBox
+from tuners.paper import PATH_THRESHOLD, SIMULTANEOUS, STAGED, STEP_THRESHOLDS
+from tuners.plan_model import Plan, Stage
+from tuners.plan_toml import is_plan_path, load_plan, plan_from_dict
+from uuv_envs.scenarios import SET_NAMES, parse_aggregate
+from uuv_envs.validation import check_choice, check_int, did_you_mean
+
+__all__ = [
+    "PLANS",
+    "STAGED_LOCAL",
+    "STAGED_LOCAL_BOX",
+    "PROPOSED",
+    "ROBUST_STAGED",
+    "ROBUST_SQUARE",
+    "paper_staged",
+    "paper_simultaneous",
+    "paper_staged_robust",
+    "square_robust",
+    "get_plan",
+    "plan_names",
+]
+
+
+def paper_staged() -> Plan:
+    """``paper-staged``: the attitude steps at 200 evaluations each, then the position steps at 100 each."""
+    att = tuple(
+        Stage(name=d, env_id=f"UUVStep-{d}", max_evaluations=200, cost_threshold=STEP_THRESHOLDS[d])
+        for d in ("roll", "pitch", "yaw")
+    )
+    pos = tuple(
+        Stage(
+            name=d,
+            env_id=f"UUVStep-{d}",
+            inherit=("roll", "pitch", "yaw"),
+            max_evaluations=100,
+            cost_threshold=STEP_THRESHOLDS[d],
+        )
+        for d in ("x", "y", "z")
+    )
+    return Plan(name=STAGED, stages=att + pos)
+
+
+def paper_simultaneous() -> Plan:
+    """``paper-simultaneous``: all 18 gains on the square path, 1000 evaluations."""
+    return Plan(
+        name=SIMULTANEOUS,
+        stages=(Stage(name="square", env_id="UUVSquare", max_evaluations=1000, cost_threshold=PATH_THRESHOLD),),
+    )
+
+
+#: Name of the paper's stages with boxes around the model-based gains.
+STAGED_LOCAL = "paper-staged-local"
+#: Name of the plan :func:`tuners.propose_plan` proposes for VITA-1 from the manual gains' analysis.
+PROPOSED = "proposed"
+#: The local box of ``paper-staged-local``.
+STAGED_LOCAL_BOX = LocalBox(around="model-based", factor=4.0, scale="log")
+
+
+def _paper_staged_local() -> Plan:
+    """The paper's six stages, each with its box around the model-based gains and starting from them."""
+    stages = tuple(replace(s, box=STAGED_LOCAL_BOX, initial_points=AROUND) for s in paper_staged().stages)
+    return Plan(name=STAGED_LOCAL, stages=stages)
+
+
+def _proposed() -> Plan:
+    """``tuners/data/proposed.toml``: ``uuv-tune propose --gains manual --threshold 0.1`` for VITA-1.
+
+    Shipped rather than recomputed: the analysis behind it simulates every loop's step and
+    linearises the plant (python-control), which is neither instant nor a core dependency.
+    """
+    text = files("tuners").joinpath("data", "proposed.toml").read_text()
+    return plan_from_dict(tomllib.loads(text), source="tuners/data/proposed.toml")
+
+
+class _PlanRegistry(MutableMapping):
+    """Name -> :class:`Plan`, where an entry may be a builder called (once) on first access.
+
+    Listing the names (``list(PLANS)``, ``name in PLANS``) builds nothing.
+    """
+
+    def __init__(self) -> None:
+        self._plans: dict[str, Plan | Callable[[], Plan]] = {}
+
+    def register_lazy(self, name: str, builder: Callable[[], Plan]) -> None:
+        """Register ``builder`` under ``name``; it runs the first time the plan is looked up."""
+        self._plans[name] = builder
+
+    def __getitem__(self, name: str) -> Plan:
+        entry = self._plans[name]
+        if not isinstance(entry, Plan):
+            entry = entry()
+            self._plans[name] = entry
+        return entry
+
+    def __setitem__(self, name: str, plan: Plan) -> None:
+        if not isinstance(plan, Plan):
+            raise TypeError(f"PLANS[{name!r}] must be a Plan. Got {plan!r} instead.")
+        self._plans[name] = plan
+
+    def __delitem__(self, name: str) -> None:
+        del self._plans[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._plans)
+
+    def __len__(self) -> int:
+        return len(self._plans)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._plans
+
+    def __repr__(self) -> str:
+        return f"PLANS({', '.join(map(repr, self._plans))})"
+
+
+
+
+ROBUST_STAGED = "paper-staged-robust"
+ROBUST_SQUARE = "paper-simultaneous-robust"
+
+
+def _scenario_kwargs(scenarios: str, n: int, seed: int, aggregate: str, owner: str) -> dict[str, Any]:
+    check_choice(scenarios, "scenarios", owner, SET_NAMES)
+    n = check_int(n, "n", owner, low=1)
+    seed = check_int(seed, "seed", owner, low=0)
+    agg = parse_aggregate(aggregate, owner).label
+    return {"scenarios": {"name": scenarios, "n": n, "seed": seed}, "aggregate": agg}
+
+
+def _robust(plan: Plan, name: str, kwargs: dict[str, Any], thresholds: bool) -> Plan:
+    stages = tuple(
+        replace(
+            st,
+            env_kwargs={**dict(st.env_kwargs), **kwargs},
+            cost_threshold=st.cost_threshold if thresholds else None,
+        )
+        for st in plan.stages
+    )
+    return Plan(name=name, stages=stages)
+
+
+def paper_staged_robust(
+    scenarios: str = "all", n: int = 16, seed: int = 0, aggregate: str = "cvar:0.9", *, thresholds: bool = True
+) -> Plan:
+    """``paper-staged`` with every stage on ``n`` training scenarios of the named set, costed by ``aggregate``.
+
+    Parameters
+    ----------
+    scenarios : str
+        A set name (:data:`uuv_envs.scenarios.SET_NAMES`).
+    n : int
+        Training scenarios per stage (every evaluation flies all of them in one batched call).
+    seed : int
+        Sampling seed of the training set.
+    aggregate : str
+        ``"mean"``, ``"worst"`` or ``"cvar:<level>"`` (default the mean of the worst 10 %).
+    thresholds : bool
+        Keep the paper's stop thresholds (SPEC 4.4), now on the aggregate cost (harder to reach
+        than the nominal cost); False runs every stage to its budget.
+    """
+    kw = _scenario_kwargs(scenarios, n, seed, aggregate, "paper_staged_robust")
+    return _robust(paper_staged(), ROBUST_STAGED, kw, thresholds)
+
+
+def square_robust(
+    scenarios: str = "all", n: int = 16, seed: int = 0, aggregate: str = "cvar:0.9", *, thresholds: bool = True
+) -> Plan:
+    """``paper-simultaneous`` (all 18 gains on the square) on a training scenario set (see :func:`paper_staged_robust`)."""
+    kw = _scenario_kwargs(scenarios, n, seed, aggregate, "square_robust")
+    return _robust(paper_simultaneous(), ROBUST_SQUARE, kw, thresholds)
+
+
+PLANS: _PlanRegistry = _PlanRegistry()
+PLANS[STAGED] = paper_staged()
+PLANS[SIMULTANEOUS] = paper_simultaneous()
+PLANS[ROBUST_STAGED] = paper_staged_robust()
+PLANS[ROBUST_SQUARE] = square_robust()
+PLANS.register_lazy(STAGED_LOCAL, _paper_staged_local)
+PLANS.register_lazy(PROPOSED, _proposed)
+
+
+def plan_names() -> tuple[str, ...]:
+    """Names of the built-in plans."""
+    return tuple(PLANS)
+
+
+def get_plan(name: str) -> Plan:
+    """A built-in plan by name, or a plan read from a ``.toml`` file path (the suffix in any case)."""
+    if name in PLANS:
+        return PLANS[name]
+    if is_plan_path(name):
+        return load_plan(name)
+    options = ", ".join(repr(n) for n in PLANS)
+    raise ValueError(
+        f"The 'plan' parameter must be one of {options} or a path to a .toml plan file. Got {name!r} instead."
+        + did_you_mean(str(name), PLANS)
+    )

@@ -1,0 +1,302 @@
+"""The plan model: a stage (one optimisation problem), a plan (stages and their dependencies), their checks.
+
+A :class:`Stage` names an environment, the loops it tunes, its box, its context gains, the stages
+it inherits gains from, its budget, its threshold and its initial points; a :class:`Plan` orders
+stages so that each inherits only from earlier ones, and groups them into waves that can run
+concurrently. :func:`check_plan` builds every stage's environment once, so that bad
+``env_kwargs`` fail before a run. Reading plans from TOML is :mod:`tuners.plan_toml`; the
+built-in plans are :mod:`tuners.catalogue`.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+
+import uuv_envs  # noqa: F401  (registers the environments)
+from tuners.local_box import AROUND, LocalBox
+from tuners.names import check_file_name
+from uuv_envs.envs import ENV_IDS, UUVSquareEnv, UUVStepEnv
+from uuv_envs.gains import DOFS, loop_slots, search_box
+from uuv_envs.validation import did_you_mean
+
+__all__ = ["Stage", "Plan", "check_plan"]
+
+#: ``env_kwargs`` a stage may not set: the environment id and the stage's own fields set them.
+_SET_BY_STAGE = {
+    "dof": "the environment id",
+    "loops": "the stage's 'loops' field",
+    "base_gains": "the stage's 'base_gains' field",
+}
+
+
+def _env_loops(env_id: str) -> tuple[str, ...]:
+    return DOFS if env_id == "UUVSquare" else (env_id.split("-", 1)[1],)
+
+
+def _env_class(env_id: str) -> type:
+    return UUVSquareEnv if env_id == "UUVSquare" else UUVStepEnv
+
+
+def _check_env_kwargs(env_kwargs: dict[str, Any], env_id: str, owner: str) -> None:
+    """Every key must be an argument of the environment's constructor (checked by name only)."""
+    cls = _env_class(env_id)
+    params = [n for n, p in inspect.signature(cls).parameters.items() if p.kind is p.KEYWORD_ONLY]
+    valid = [n for n in params if n not in _SET_BY_STAGE]
+    for key in env_kwargs:
+        if key in _SET_BY_STAGE:
+            raise ValueError(f"The 'env_kwargs' of {owner} cannot set {key!r}: {_SET_BY_STAGE[key]} sets it.")
+        if key not in valid:
+            raise ValueError(
+                f"The 'env_kwargs' of {owner} hold {key!r}, which is not an argument of {cls.__name__} ({env_id}); "
+                f"its arguments are {', '.join(map(repr, valid))}." + did_you_mean(str(key), valid)
+            )
+
+
+@dataclass(frozen=True, kw_only=True)
+class Stage:
+    """One optimisation problem of a plan.
+
+    Parameters
+    ----------
+    name : str
+        Unique within the plan.
+    env_id : str
+        A registered environment (``UUVStep-<dof>`` or ``UUVSquare``).
+    env_kwargs : mapping
+        Keyword arguments of ``gym.make`` (e.g. ``duration_s``, ``max_duration_s``, ``dt``).
+    loops : tuple of str or None
+        The loops this stage tunes, in the order x, y, z, roll, pitch, yaw; None means the
+        environment's own (the stepped loop, or all six for the square).
+    box : tuple of (low, high), LocalBox or None
+        Search box of the tuned gains (3 per loop, physical units); None is the paper's box; a
+        :class:`~tuners.local_box.LocalBox` (or a mapping of its fields) sets it around prior
+        gains, on a linear or log scale (:attr:`search_box`, :attr:`search_scale`).
+    base_gains : tuple of 18 floats
+        Gains of every loop the stage does not tune and does not inherit; zeros by default.
+    inherit : tuple of str
+        Earlier stages whose best gains fill the loops they tuned (the paper's hand-off from
+        the attitude to the position stages). These are the stage's dependencies.
+    max_evaluations : int
+        Evaluation budget (>= 1).
+    cost_threshold : float or None
+        Stop as soon as the best cost is strictly below this (SPEC 4.4); None never stops early.
+    initial_points : tuple of gain rows, or "around"
+        Gains evaluated first, before the optimiser proposes anything, and reported to it by
+        ``observe``; counted in the budget, so at most ``max_evaluations`` of them (more is an
+        error: the points were asked for, and dropping some silently would lose them).
+        ``"around"`` (with a local box) is the box's prior gains, clipped to the box; it is
+        stored as that one row (:attr:`initial_around` remembers it).
+    """
+
+    name: str
+    env_id: str
+    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+    loops: tuple[str, ...] | None = None
+    box: tuple[tuple[float, float], ...] | LocalBox | None = None
+    base_gains: tuple[float, ...] = (0.0,) * 18
+    inherit: tuple[str, ...] = ()
+    max_evaluations: int
+    cost_threshold: float | None = None
+    initial_points: tuple[tuple[float, ...], ...] | str = ()
+    # Set by __post_init__ as plain attributes, not fields, so that dataclasses.asdict (the
+    # checkpoints' fingerprint) and equality see only what the user gave:
+    #: the resolved rows and scale of a local box (None for an explicit or the paper's box)
+    _local_rows: ClassVar[tuple[tuple[float, float], ...] | None] = None
+    _local_scale: ClassVar[tuple[str, ...] | None] = None
+    #: True if ``initial_points`` was given as ``"around"``
+    initial_around: ClassVar[bool] = False
+
+    def __post_init__(self) -> None:
+        owner = f"Stage {self.name!r}"
+        check_file_name(self.name, "name", "Stage")
+        if self.env_id not in ENV_IDS:
+            raise ValueError(
+                f"The 'env_id' parameter of {owner} must be one of {', '.join(ENV_IDS)}. Got {self.env_id!r} instead."
+                + did_you_mean(str(self.env_id), ENV_IDS)
+            )
+        if not isinstance(self.env_kwargs, Mapping):
+            raise TypeError(f"The 'env_kwargs' parameter of {owner} must be a mapping. Got {self.env_kwargs!r} instead.")
+        object.__setattr__(self, "env_kwargs", dict(self.env_kwargs))
+        _check_env_kwargs(self.env_kwargs, self.env_id, owner)
+        loops = _env_loops(self.env_id) if self.loops is None else tuple(self.loops)
+        bad = [d for d in loops if d not in DOFS]
+        if bad or not loops or len(set(loops)) != len(loops):
+            raise ValueError(
+                f"The 'loops' parameter of {owner} must name distinct loops among {DOFS}. Got {self.loops!r} instead."
+                + (did_you_mean(str(bad[0]), DOFS) if bad else "")
+            )
+        object.__setattr__(self, "loops", tuple(d for d in DOFS if d in loops))
+        if isinstance(self.max_evaluations, bool) or not isinstance(self.max_evaluations, (int, np.integer)):
+            raise TypeError(
+                f"The 'max_evaluations' parameter of {owner} must be an int >= 1. Got {self.max_evaluations!r} instead."
+            )
+        if self.max_evaluations < 1:
+            raise ValueError(
+                f"The 'max_evaluations' parameter of {owner} must be an int >= 1. Got {self.max_evaluations!r} instead."
+            )
+        if self.cost_threshold is not None:
+            t = self.cost_threshold
+            if isinstance(t, bool) or not isinstance(t, (int, float)) or not (math.isfinite(t) and t > 0):
+                raise ValueError(
+                    f"The 'cost_threshold' parameter of {owner} must be a finite float > 0 or None. Got {t!r} instead."
+                )
+        base = np.asarray(self.base_gains, dtype=float)
+        if base.shape != (18,) or not np.all(np.isfinite(base)):
+            raise ValueError(
+                f"The 'base_gains' parameter of {owner} must be 18 finite gains. Got {self.base_gains!r} instead."
+            )
+        object.__setattr__(self, "base_gains", tuple(float(v) for v in base))
+        d = 3 * len(self.loops)
+        if isinstance(self.box, Mapping):
+            try:
+                object.__setattr__(self, "box", LocalBox.from_mapping(self.box))
+            except (TypeError, ValueError) as exc:
+                raise type(exc)(f"The 'box' parameter of {owner}: {exc}") from None
+        prior = None
+        if isinstance(self.box, LocalBox):
+            plant = self.env_kwargs.get("plant")
+            rows, scale, prior = self.box.resolve(self.loops, plant)
+            object.__setattr__(self, "_local_rows", tuple((float(a), float(b)) for a, b in rows))
+            object.__setattr__(self, "_local_scale", scale)
+        elif self.box is not None:
+            box = np.asarray(self.box, dtype=float)
+            if box.shape != (d, 2) or not np.all(np.isfinite(box)) or np.any(box[:, 0] >= box[:, 1]):
+                raise ValueError(
+                    f"The 'box' parameter of {owner} must be {d} finite [low, high] rows with low < high. "
+                    f"Got {self.box!r} instead."
+                )
+            object.__setattr__(self, "box", tuple((float(a), float(b)) for a, b in box))
+        if isinstance(self.initial_points, str):
+            if self.initial_points != AROUND:
+                raise ValueError(
+                    f"The 'initial_points' parameter of {owner} must be rows of {d} finite gains or {AROUND!r}. "
+                    f"Got {self.initial_points!r} instead." + did_you_mean(self.initial_points, [AROUND])
+                )
+            if prior is None:
+                raise ValueError(
+                    f"The 'initial_points' parameter of {owner} is {AROUND!r}, which needs a local box "
+                    f"(box = {{ around = ... }}) to start from. Got box = {self.box!r} instead."
+                )
+            object.__setattr__(self, "initial_points", (tuple(prior),))
+            object.__setattr__(self, "initial_around", True)
+        try:
+            pts = np.asarray(self.initial_points, dtype=float) if len(self.initial_points) else np.zeros((0, d))
+        except (TypeError, ValueError):
+            pts = None
+        if pts is None or pts.ndim != 2 or pts.shape[1] != d or not np.all(np.isfinite(pts)):
+            raise ValueError(
+                f"The 'initial_points' parameter of {owner} must be rows of {d} finite gains. "
+                f"Got {self.initial_points!r} instead."
+            )
+        if len(pts) > self.max_evaluations:
+            raise ValueError(
+                f"The 'initial_points' parameter of {owner} holds {len(pts)} points, more than its budget "
+                f"'max_evaluations' = {self.max_evaluations}; every initial point is evaluated, so raise the budget "
+                f"or drop points."
+            )
+        object.__setattr__(self, "initial_points", tuple(tuple(float(v) for v in row) for row in pts))
+        if isinstance(self.inherit, str) or not all(isinstance(s, str) for s in self.inherit):
+            raise TypeError(f"The 'inherit' parameter of {owner} must be a tuple of stage names. Got {self.inherit!r} instead.")
+        object.__setattr__(self, "inherit", tuple(self.inherit))
+
+    @property
+    def search_box(self) -> np.ndarray:
+        """The search box, shape (3 len(loops), 2)."""
+        if self._local_rows is not None:
+            return np.asarray(self._local_rows, dtype=float)
+        return np.asarray(self.box, dtype=float) if self.box is not None else search_box(self.loops)
+
+    @property
+    def search_scale(self) -> tuple[str, ...] | None:
+        """The scale of each tuned gain (``'linear'`` or ``'log'``), or None: linear (the paper's)."""
+        return self._local_scale
+
+    @property
+    def slots(self) -> np.ndarray:
+        """Indices of the tuned gains in the 18-vector (the environment's own, :func:`uuv_envs.gains.loop_slots`)."""
+        return loop_slots(self.loops)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Stages plus their dependencies (``Stage.inherit``); stages are listed in a valid order.
+
+    Stages whose dependencies all lie in earlier waves form a wave (:meth:`waves`) and can run
+    concurrently; the result is the same as running them in sequence.
+    """
+
+    name: str
+    stages: tuple[Stage, ...]
+
+    def __post_init__(self) -> None:
+        check_file_name(self.name, "name", "Plan")
+        if not self.stages:
+            raise ValueError(f"The 'stages' of Plan {self.name!r} must hold at least one Stage. Got () instead.")
+        seen: set[str] = set()
+        for st in self.stages:
+            if not isinstance(st, Stage):
+                raise TypeError(f"The 'stages' of Plan {self.name!r} must be Stage objects. Got {st!r} instead.")
+            if st.name in seen:
+                raise ValueError(f"Plan {self.name!r} has two stages named {st.name!r}; stage names must be unique.")
+            for dep in st.inherit:
+                if dep not in seen:
+                    known = sorted(seen)
+                    raise ValueError(
+                        f"Stage {st.name!r} of plan {self.name!r} inherits from {dep!r}, which is not an earlier stage "
+                        f"(earlier stages: {known})." + did_you_mean(dep, known)
+                    )
+            seen.add(st.name)
+        object.__setattr__(self, "stages", tuple(self.stages))
+
+    def stage(self, name: str) -> Stage:
+        """The stage called ``name``."""
+        for st in self.stages:
+            if st.name == name:
+                return st
+        names = [s.name for s in self.stages]
+        raise KeyError(f"Plan {self.name!r} has no stage {name!r}." + did_you_mean(name, names))
+
+    def waves(self) -> list[tuple[Stage, ...]]:
+        """Groups of stages that depend only on stages of earlier groups, in order."""
+        level: dict[str, int] = {}
+        for st in self.stages:
+            level[st.name] = 1 + max((level[d] for d in st.inherit), default=-1)
+        n = max(level.values()) + 1
+        return [tuple(s for s in self.stages if level[s.name] == i) for i in range(n)]
+
+    def with_budget_scale(self, scale: float, *, minimum: int = 5) -> Plan:
+        """A copy with every budget multiplied by ``scale``, for quick runs.
+
+        A scaled budget is at least ``minimum`` (>= 1) and the stage's initial points, and with
+        ``scale <= 1`` never more than the stage's own budget (a budget of 4 stays 4).
+        """
+        if isinstance(scale, bool) or not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0):
+            raise ValueError(f"The 'scale' parameter of Plan.with_budget_scale must be a float > 0. Got {scale!r} instead.")
+        if isinstance(minimum, bool) or not isinstance(minimum, (int, np.integer)) or minimum < 1:
+            raise ValueError(f"The 'minimum' parameter of Plan.with_budget_scale must be an int >= 1. Got {minimum!r} instead.")
+
+        def scaled(st: Stage) -> int:
+            n = max(int(minimum), len(st.initial_points), int(round(st.max_evaluations * scale)))
+            return min(n, st.max_evaluations) if scale <= 1 else n
+
+        return Plan(name=self.name, stages=tuple(replace(s, max_evaluations=scaled(s)) for s in self.stages))
+
+
+def check_plan(plan: Plan) -> None:
+    """Build each stage's environment once (a few ms each), so that bad ``env_kwargs`` values fail now.
+
+    Raises the environment's own TypeError or ValueError, prefixed with the stage and plan names.
+    """
+    for st in plan.stages:
+        try:
+            gym.make(st.env_id, loops=st.loops, base_gains=st.base_gains, **st.env_kwargs).close()
+        except (TypeError, ValueError) as exc:
+            raise type(exc)(f"Stage {st.name!r} of plan {plan.name!r}: {exc}") from None
+
