@@ -47,9 +47,9 @@ test: $(TEST_STAMP)
 	UUV_REQUIRE_EXTRAS=1 $(PY) -m pytest -q
 
 bench: $(TEST_STAMP)
-	$(PY) -m benchmarks.kernel_speed
-	$(PY) -m benchmarks.gp_overhead
-	$(PY) -m benchmarks.plan_time
+	$(PY) -m benchmarks.studies.kernel_speed
+	$(PY) -m benchmarks.studies.gp_overhead
+	$(PY) -m benchmarks.studies.plan_time
 
 lint: $(TEST_STAMP)
 	$(VENV)/bin/ruff check .

@@ -25,6 +25,7 @@ from benchmarks.provenance import is_stale, provenance
 from benchmarks.runs import Run, load_runs, plans_of
 from benchmarks.stats import N_BOOT
 from benchmarks.store import RecordStore
+from tuners.fileio import atomic_path, atomic_write_json, atomic_write_text
 from tuners.paper import SIMULINK_S_PER_EVAL, SIMULTANEOUS, STAGED
 from tuners.results import ClosingEvaluation
 
@@ -99,7 +100,7 @@ _MODEL_BASED: dict[tuple[str, float], ClosingEvaluation] = {}
 
 
 def model_based_closing(root: Path, cap_s: float = 300.0) -> tuple[ClosingEvaluation | None, str]:
-    """The model-based gains (:func:`tuners.backends.model_based.design_gains`, zero evaluations) flown on the square.
+    """The model-based gains (:func:`uuv_envs.analysis.design.design_gains`, zero evaluations) flown on the square.
 
     The same closing evaluation as the manual gains' (:func:`tuners.runner.closing_evaluation`,
     ``cap_s`` cap). Cached in ``root/model_based.json`` with the provenance of the code that made
@@ -121,7 +122,7 @@ def model_based_closing(root: Path, cap_s: float = 300.0) -> tuple[ClosingEvalua
     c = _MODEL_BASED.get(key)
     if c is None:
         try:
-            from tuners.backends.model_based import design_gains
+            from uuv_envs.analysis.design import design_gains
 
             gains, _ = design_gains()
         except ImportError as exc:
@@ -131,14 +132,12 @@ def model_based_closing(root: Path, cap_s: float = 300.0) -> tuple[ClosingEvalua
         from tuners.runner import closing_evaluation
 
         c = _MODEL_BASED[key] = closing_evaluation(np.asarray(gains, dtype=float), "model-based", cap_s=cap_s)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps({"provenance": current, "cap_s": cap_s, "closing": c.to_dict()}, indent=1))
-    tmp.replace(path)
+    atomic_write_json(path, {"provenance": current, "cap_s": cap_s, "closing": c.to_dict()}, indent=1)
     return c, ""
 
 
 def load_robustness(root: Path) -> dict[str, Any] | None:
-    """``root/robustness/robustness.json`` (:mod:`benchmarks.robustness`), or None when absent or unreadable."""
+    """``root/robustness/robustness.json`` (:mod:`benchmarks.studies.robustness`), or None when absent or unreadable."""
     import json
 
     try:
@@ -167,7 +166,7 @@ def robustness_command(data: dict[str, Any] | None, root: Path) -> str:
 
 
 def _robustness_section(root: Path) -> list[str]:
-    from benchmarks.robustness import setup_text
+    from benchmarks.studies.robustness import setup_text
 
     data = load_robustness(root)
     head = ["## Robustness: nominal-tuned against robust-tuned gains on held-out scenarios", ""]
@@ -198,10 +197,16 @@ def _robustness_section(root: Path) -> list[str]:
 
 
 def _write_csv(path: Path, header: Sequence[str], rows: Iterable[Sequence[Any]]) -> None:
-    with path.open("w", newline="") as f:
+    with atomic_path(path) as tmp, tmp.open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(header)
         w.writerows(rows)
+
+
+def _save_figure(fig: Any, path: Path) -> None:
+    """Write a matplotlib figure to ``path`` atomically (a symbolic link there is replaced, not followed)."""
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100)
 
 
 def _tag(plan: str) -> str:
@@ -279,8 +284,37 @@ def _sentences(comparison: T.Table, success: T.Table) -> list[str]:
     return out
 
 
-def build_report(root: str | Path) -> Path:
-    """Write ``summary.md``, the CSV files and the figures under ``root`` from ``root/records``."""
+def _write_figures(root: Path, runs: Sequence[Run], times: Any, dims: Sequence[int], solvers: Sequence[str],
+                   opts: Sequence[str], rate: np.ndarray) -> list[str]:
+    """Write the report's PNG figures under ``root``; returns their file names."""
+    figs: list[str] = []
+    for plan in plans_of(runs):
+        for x in ("evaluations", "wall time"):
+            fig = curves_figure(runs, plan, x=x)
+            if fig is not None:
+                name = f"curves_{_tag(plan)}_{'evals' if x == 'evaluations' else 'time'}.png"
+                _save_figure(fig, root / name)
+                figs.append(name)
+        fig = ecdf_figure(runs, plan)
+        if fig is not None:
+            _save_figure(fig, root / f"ecdf_{_tag(plan)}.png")
+            figs.append(f"ecdf_{_tag(plan)}.png")
+    fig = profiles_figure(times, dims, solvers)
+    if fig is not None:
+        _save_figure(fig, root / "profiles.png")
+        figs.append("profiles.png")
+    if len(opts) > 1:
+        _save_figure(winrate_figure(opts, rate), root / "winrate.png")
+        figs.append("winrate.png")
+    return figs
+
+
+def build_report(root: str | Path, *, figures: bool = True) -> Path:
+    """Write ``summary.md``, the CSV files and the figures under ``root`` from ``root/records``.
+
+    ``figures=False`` leaves the PNG figures out (they take most of the time: seconds per figure),
+    for a quick look at the tables.
+    """
     root = Path(root)
     store = RecordStore(root)
     scan = store.scan(quarantine=True)
@@ -289,7 +323,6 @@ def build_report(root: str | Path) -> Path:
     failed = sorted((r for r in records if r.get("status") != "ok"), key=lambda r: r["key"])
     damaged_dir = store.folder / "damaged"
     damaged = sorted(p.name for p in damaged_dir.iterdir()) if damaged_dir.is_dir() else []
-    figs: list[str] = []
 
     designed, designed_note = model_based_closing(root)
     perf = T.performance_table(runs, designed=[designed] if designed is not None else [])
@@ -316,24 +349,7 @@ def build_report(root: str | Path) -> Path:
     for name, (h, rows) in tables.items():
         _write_csv(root / name, h, rows)
 
-    for plan in plans_of(runs):
-        for x in ("evaluations", "wall time"):
-            fig = curves_figure(runs, plan, x=x)
-            if fig is not None:
-                name = f"curves_{_tag(plan)}_{'evals' if x == 'evaluations' else 'time'}.png"
-                fig.savefig(root / name, dpi=100)
-                figs.append(name)
-        fig = ecdf_figure(runs, plan)
-        if fig is not None:
-            fig.savefig(root / f"ecdf_{_tag(plan)}.png", dpi=100)
-            figs.append(f"ecdf_{_tag(plan)}.png")
-    fig = profiles_figure(times, [p.dim for p in problems], solvers)
-    if fig is not None:
-        fig.savefig(root / "profiles.png", dpi=100)
-        figs.append("profiles.png")
-    if len(opts) > 1:
-        winrate_figure(opts, rate).savefig(root / "winrate.png", dpi=100)
-        figs.append("winrate.png")
+    figs = _write_figures(root, runs, times, [p.dim for p in problems], solvers, opts, rate) if figures else []
 
     regen = f"uuv-bench report {shlex.quote(str(root))}"
     parts = [
@@ -363,7 +379,7 @@ def build_report(root: str | Path) -> Path:
         CAN_AND_CANNOT.format(n_boot=N_BOOT, budgets=_budgets(runs)),
         "## Performance comparison (closing square evaluation, 300 s cap)",
         "",
-        "The `model-based` row flies the gains of `tuners.backends.model_based.design_gains()` (loop shaping on "
+        "The `model-based` row flies the gains of `uuv_envs.analysis.design.design_gains()` (loop shaping on "
         "the linearised plant, zero tuning evaluations) with the same closing evaluation as the manual gains."
         + (f" Left out here: {designed_note}" if designed_note else ""),
         "",
@@ -425,6 +441,4 @@ def build_report(root: str | Path) -> Path:
                   _table(["key", "error"], [[r["key"], r.get("error", "")] for r in failed]), ""]
     if figs:
         parts += ["## Figures", ""] + [f"![{f}]({f})" for f in figs] + [""]
-    path = root / "summary.md"
-    path.write_text("\n".join(parts))
-    return path
+    return atomic_write_text(root / "summary.md", "\n".join(parts))

@@ -380,7 +380,7 @@ def _seconds(v: float) -> str:
 
 
 def robustness_table(rows: Sequence[dict[str, Any]]) -> Table:
-    """Held-out completion per (plan, optimiser) from :mod:`benchmarks.robustness` rows (one per gain set).
+    """Held-out completion per (plan, optimiser) from :mod:`benchmarks.studies.robustness` rows (one per gain set).
 
     Columns: the mean of the runs' completion rates with its range; the pooled completions
     (completed flights over all runs and scenarios) with a Wilson 95 % interval, which treats

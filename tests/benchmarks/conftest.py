@@ -29,3 +29,15 @@ def quick_pool(tmp_path_factory):
         "report": snapshot(root, ["summary.md", *CSV_FILES]),
         "records": load_records(root),
     }
+
+
+@pytest.fixture
+def no_design(monkeypatch):
+    """``build_report`` without its model-based row, for tests of the other sections.
+
+    The row's loop-shaping design and closing flight take tens of seconds; the tests of that row
+    (tests/benchmarks/test_report_sections.py) make it for real.
+    """
+    from benchmarks import report
+
+    monkeypatch.setattr(report, "model_based_closing", lambda root, cap_s=300.0: (None, "not designed in this test."))

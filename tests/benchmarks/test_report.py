@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 
 import numpy as np
+import pytest
 
 from benchmarks import tables as T
 from benchmarks.report import CSV_FILES, build_report, grid_command
@@ -13,13 +14,13 @@ from benchmarks.store import RecordStore
 from tests.benchmarks.handmade import DATA, STAGED, failed_record, records
 
 
-def test_build_report_on_hand_made_records(tmp_path):
+def test_build_report_on_hand_made_records(tmp_path, no_design):
     store = RecordStore(tmp_path)
     for rec in records():
         store.write(rec)
     bad = failed_record()
     store.write(bad)
-    path = build_report(tmp_path)
+    path = build_report(tmp_path, figures=False)
     summary = path.read_text()
     assert f"{len(DATA)} finished runs and 1 failed runs" in summary
     assert f"| {bad['key']} | RuntimeError: boom |" in summary
@@ -28,8 +29,7 @@ def test_build_report_on_hand_made_records(tmp_path):
     with (tmp_path / "winrate.csv").open() as f:
         win = list(csv.reader(f))
     assert win == [["optimizer", "cmaes", "random"], ["cmaes", "nan", "0.375"], ["random", "0.625", "nan"]]
-    for png in ("winrate.png", "profiles.png"):
-        assert (tmp_path / png).is_file()
+    assert not list(tmp_path.glob("*.png")) and "## Figures" not in summary  # figures=False
     # each statistical result is stated with its interval and the command that regenerates it
     stated = summary.split("## Statistical results", 1)[1].split("\n## ", 1)[0]
     assert f"uuv-bench report {tmp_path}" in stated
@@ -47,6 +47,7 @@ def test_grid_command_rebuilds_the_grid_arguments(tmp_path):
                    f"--budget-scale 0.05 --out {tmp_path}")
 
 
+@pytest.mark.slow
 def test_report_numbers_on_quick_runs(quick_pool):
     runs = load_runs(quick_pool["records"].values())
     assert len(runs) == 8
@@ -69,3 +70,23 @@ def test_report_numbers_on_quick_runs(quick_pool):
     assert len(scores) == 7 and all(r[col] == "1.000" for r in scores)  # random's median of 2 seeds is its mean
     problems, solvers, left_out = T.profile_problems(runs)
     assert len(problems) == 7 * 2 and left_out == 0  # 6 staged + 1 square stages x 2 seeds
+
+
+@pytest.mark.slow
+def test_the_report_replaces_symbolic_links_instead_of_writing_through_them(tmp_path, no_design):
+    root, outside = tmp_path / "root", tmp_path / "outside"
+    outside.mkdir()
+    store = RecordStore(root)
+    for rec in records():
+        store.write(rec)
+    names = ("summary.md", "winrate.png", "runs.csv")
+    for name in names:
+        (outside / name).write_text("keep me")
+        (root / name).symlink_to(outside / name)
+    summary = build_report(root).read_text()
+    for name in names:
+        assert (outside / name).read_text() == "keep me"
+        assert not (root / name).is_symlink() and (root / name).stat().st_size > 0
+    for png in ("winrate.png", "profiles.png"):
+        assert (root / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and f"![{png}]({png})" in summary
+    assert not [p.name for p in root.iterdir() if p.name.startswith(".")]  # no temporary file left

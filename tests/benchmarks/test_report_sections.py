@@ -1,4 +1,4 @@
-"""The report's robustness section (from a small fixture table) and its model-based row (issues 8 and 9)."""
+"""The report's robustness section (from a small fixture table) and its model-based row."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import pytest
 
 from benchmarks import report as R
 from benchmarks.report import build_report
-from benchmarks.robustness import write_outputs
 from benchmarks.store import RecordStore
+from benchmarks.studies.robustness import write_outputs
 from tests.benchmarks.handmade import records
 
 HELDOUT = {"name": "all", "n": 200, "seed": 1000}
@@ -54,10 +54,10 @@ def _section(summary: str, title: str) -> str:
     return summary.split(f"## {title}", 1)[1].split("\n## ", 1)[0]
 
 
-def test_the_robustness_section_shows_the_fixture_table(folder):
+def test_the_robustness_section_shows_the_fixture_table(folder, no_design):
     (folder / "robustness").mkdir()
     write_outputs(folder / "robustness", FIXTURE, heldout=HELDOUT, train=TRAIN, budget_scale=1.0)
-    section = _section(build_report(folder).read_text(), "Robustness")
+    section = _section(build_report(folder, figures=False).read_text(), "Robustness")
     assert "Held-out set: 200 scenarios of 'all' (seed 1000)" in section and "5 row(s) by source `abababab" in section
     lines = {ln.split(" | ")[0].strip("| "): ln for ln in section.splitlines() if ln.startswith("| paper") or
              ln.startswith("| manual")}
@@ -72,21 +72,22 @@ def test_the_robustness_section_shows_the_fixture_table(folder):
     assert "uuv-bench robustness --seeds 2 --optimizers tpe --out" in section
 
 
-def test_without_a_robustness_table_the_report_says_how_to_make_it(folder):
-    section = _section(build_report(folder).read_text(), "Robustness")
+def test_without_a_robustness_table_the_report_says_how_to_make_it(folder, no_design):
+    section = _section(build_report(folder, figures=False).read_text(), "Robustness")
     assert f"uuv-bench robustness --seeds 10 --optimizers tpe,cmaes --out {folder}" in section
     assert "No robustness table" in section
 
 
+@pytest.mark.slow
 def test_the_performance_table_has_a_model_based_row_beside_the_manual_gains(folder, monkeypatch):
-    build_report(folder)
+    build_report(folder, figures=False)
     with (folder / "performance.csv").open() as fh:
         rows = list(csv.reader(fh))
     assert [r[:3] for r in rows[1:3]] == [["-", "manual", "1"], ["model-based", "designed", "1"]]
     mb = rows[2]
     assert mb[6] in ("0", "1") and (mb[5] == "-") == (mb[6] == "1")  # a completion time only if it completes
-    from tuners.backends.model_based import design_gains
     from uuv_envs import SquareTask, simulate
+    from uuv_envs.analysis.design import design_gains
 
     gains, _ = design_gains()
     ep = simulate(gains, SquareTask(max_duration_s=300.0))  # the closing flight, flown here independently
@@ -94,11 +95,11 @@ def test_the_performance_table_has_a_model_based_row_beside_the_manual_gains(fol
     assert "| model-based | designed | 1 |" in (folder / "summary.md").read_text()
 
     # cached beside the records: a second report does not design again
-    import tuners.backends.model_based as mbmod
+    import uuv_envs.analysis.design as mbmod
 
     R._MODEL_BASED.clear()
     monkeypatch.setattr(mbmod, "design_gains", lambda *a, **k: (_ for _ in ()).throw(AssertionError("designed again")))
-    build_report(folder)
+    build_report(folder, figures=False)
     with (folder / "performance.csv").open() as fh:
         assert list(csv.reader(fh))[2] == mb
 
@@ -112,13 +113,13 @@ def test_the_performance_table_has_a_model_based_row_beside_the_manual_gains(fol
     ],
 )
 def test_without_a_design_the_model_based_row_is_left_out_with_a_note(folder, monkeypatch, error, note):
-    import tuners.backends.model_based as mbmod
+    import uuv_envs.analysis.design as mbmod
 
     def failing(*args, **kwargs):
         raise error
 
     R._MODEL_BASED.clear()
     monkeypatch.setattr(mbmod, "design_gains", failing)
-    summary = build_report(folder).read_text()
+    summary = build_report(folder, figures=False).read_text()
     assert "| model-based |" not in summary
     assert note in summary

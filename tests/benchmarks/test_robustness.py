@@ -1,4 +1,4 @@
-"""The robustness benchmark: a tiny grid end to end, its CSV, JSON and markdown, resume, and uuv-bench robustness (issue 9)."""
+"""The robustness benchmark: a tiny grid end to end, its CSV, JSON and markdown, resume, and uuv-bench robustness."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import json
 import pytest
 
 from benchmarks.cli import main as bench_main
-from benchmarks.robustness import COLUMNS, main
+from benchmarks.studies.robustness import COLUMNS, main
 
 TINY = ["--seeds", "1", "--optimizers", "random", "--budget-scale", "0.001", "--train-n", "2", "--heldout-n", "3",
         "--scenarios", "uncertain-10", "--no-progress"]
@@ -23,7 +23,6 @@ def test_tiny_robustness_grid_writes_the_table_and_resumes(tmp_path, capsys):
     assert [r["plan"] for r in rows] == ["manual", "paper-staged", "paper-staged-robust"]
     assert set(rows[0]) == set(COLUMNS)
     for r in rows:
-        assert 0.0 <= float(r["completion_rate"]) <= 1.0
         assert int(r["n_scenarios"]) == 3 and float(r["completion_rate"]) == int(r["n_completed"]) / 3
         assert float(r["worst_completion_s"]) >= float(r["median_completion_s"])
         assert len(r["gains"].split()) == 18 and len(r["source_hash"]) == 64
@@ -41,9 +40,20 @@ def test_tiny_robustness_grid_writes_the_table_and_resumes(tmp_path, capsys):
     assert main([a for a in args if a != "--no-progress"]) == 0  # a rerun reuses every stored run
     assert "seed 0:" not in capsys.readouterr().out
     assert [p.stat().st_mtime_ns for p in sorted((out / "runs").iterdir())] == mtimes
+    # a damaged run file (here the manual gains' flights) is moved aside and only its run is made again
+    manual = next(p for p in stored if p.name.startswith("manual_"))
+    truncated = manual.read_text()[:40]
+    manual.write_text(truncated)
+    assert main(args) == 0
+    assert f"damaged run file {manual.name} (not valid JSON" in capsys.readouterr().out
+    assert (out / "runs" / "damaged" / manual.name).read_text() == truncated
+    assert json.loads(manual.read_text())["plan"] == "manual"
+    assert [p.stat().st_mtime_ns for p in stored if p != manual] == [m for p, m in zip(stored, mtimes) if p != manual]
+    assert len(json.loads((out / "robustness.json").read_text())["rows"]) == 3
 
 
-def test_uuv_bench_robustness_writes_into_the_results_folder_and_the_report_shows_it(tmp_path, capsys):
+@pytest.mark.slow
+def test_uuv_bench_robustness_writes_into_the_results_folder_and_the_report_shows_it(tmp_path, capsys, no_design):
     from benchmarks.report import build_report
     from benchmarks.store import RecordStore
     from tests.benchmarks.handmade import records

@@ -1,11 +1,11 @@
-"""benchmarks.square_landscape: the crossover operator of its recombination probe, and a small run."""
+"""benchmarks.studies.square_landscape: the crossover operator of its recombination probe, and a small run."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from benchmarks.square_landscape import run, two_point_crossovers
+from benchmarks.studies.square_landscape import run, two_point_crossovers
 
 
 def test_two_point_crossover_takes_one_cyclic_segment_from_the_second_parent():
@@ -21,20 +21,35 @@ def test_two_point_crossover_takes_one_cyclic_segment_from_the_second_parent():
         assert int((parents != np.roll(parents, 1)).sum()) == 2
 
 
-def test_small_run_counts_add_up():
-    r = run(n=200, seed=3, children=10)
-    assert sum(r["waypoints_passed_counts"]) == 200
+@pytest.mark.slow
+def test_small_run_counts_match_the_same_draws_flown_here():
+    from scipy.stats import rankdata
+
+    from benchmarks.stats import wilson_interval
+    from benchmarks.studies.square_landscape import _square_task
+    from uuv_envs import SEARCH_BOX, simulate_batch
+
+    r = run(n=200, seed=3, children=10, cliff=0)
+    # the same uniform draws, flown and counted independently of the study's code
+    u = np.random.default_rng(3).random((200, 18))
+    lo, hi = SEARCH_BOX[:, 0], SEARCH_BOX[:, 1]
+    b = simulate_batch(lo + (hi - lo) * u, _square_task())
+    done, wp, lc = np.asarray(b.completed), np.asarray(b.waypoints_reached), np.asarray(b.log_cost)
+    assert r["completed"] == int(done.sum())
+    assert r["waypoints_passed_counts"] == np.bincount(wp, minlength=9).tolist()
     assert r["waypoints_passed_counts"][8] >= r["completed"]  # completing episodes pass all 8
+    rest = ~done
+    rho = np.corrcoef(rankdata(wp[rest]), rankdata(lc[rest]))[0, 1]  # Spearman: Pearson's r of the ranks
+    assert r["spearman_waypoints_ln_cost_unfinished"] == pytest.approx(rho, abs=1e-9)
     pr = r["recombination_probe"]
     assert pr["blocks"] == 1 and pr["children_per_block"] == 10
-    assert 0 <= pr["completed"] <= 10
-    lo, hi = pr["completed_interval"]
-    assert 0.0 <= lo <= pr["completed_fraction"] <= hi <= 1.0
-    assert -1.0 <= r["spearman_waypoints_ln_cost_unfinished"] <= 1.0
+    assert pr["completed_fraction"] == pr["completed"] / 10
+    assert tuple(pr["completed_interval"]) == wilson_interval(pr["completed"], 10)
+    assert r["cliff_probe"] is None
 
 
 def test_cliff_probe_counts_are_consistent_and_match_a_direct_flight():
-    from benchmarks.square_landscape import _square_task, cliff_probe
+    from benchmarks.studies.square_landscape import _square_task, cliff_probe
     from uuv_envs import SEARCH_BOX, simulate
 
     rng = np.random.default_rng(11)
@@ -66,7 +81,7 @@ def test_cliff_probe_counts_are_consistent_and_match_a_direct_flight():
 
 
 def test_run_bests_names_what_is_missing(tmp_path):
-    from benchmarks.square_landscape import run_bests
+    from benchmarks.studies.square_landscape import run_bests
 
     with pytest.raises(ValueError, match="'bo'"):
         run_bests(tmp_path, "bo")
@@ -85,8 +100,8 @@ def _square_record(optimizer: str, seed: int, flights: list[tuple[float, bool]])
 def test_discovery_counts_first_completers_and_the_evaluations_from_them_to_the_threshold(tmp_path):
     import math
 
-    from benchmarks.square_landscape import discovery, main
     from benchmarks.store import RecordStore
+    from benchmarks.studies.square_landscape import discovery, main
 
     store = RecordStore(tmp_path)
     hold, done, good = (100.2, False), (90.0, True), (49.0, True)  # ln 6e21 = 50.15

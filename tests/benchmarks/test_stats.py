@@ -55,7 +55,10 @@ def test_censored_median_interval():
     assert censored_median_interval([4, 4, 4, 4]) == (4.0, 4.0)
     assert censored_median_interval([None, None, None]) == (math.inf, math.inf)
     lo, hi = censored_median_interval([1, 2, 3, 4, 5, 6, 7, 8, None, None])
-    assert 1 <= lo <= 5.5 <= hi and hi <= math.inf
+    # a resample's median is censored when 5 or more of its 10 draws are: P = 0.033 (binomial, p = 0.2),
+    # above the 2.5 % of the upper end, which is then censored; the lower end lies below the sample median 5.5
+    assert hi == math.inf
+    assert 1 <= lo < 5.5
     assert censored_median_interval([1, 2, 3, None]) == censored_median_interval([1, 2, 3, None])  # seeded
 
 

@@ -53,16 +53,16 @@ def test_cost_table(runs):
     assert t[("random", STAGED)]["evaluations mean (std)"] == "3.0 (0.0)"
     assert t[("random", SIMULT)]["evaluations mean (std)"] == "1.5 (0.7)"  # 2 and 1 evaluations
     assert t[("random", SIMULT)]["wall [s] mean (std)"] == "2.0 (0.7)"
-    # 3 step evaluations x 49 s; 1.5 square evaluations x 230 s (SPEC 6)
+    # 3 step evaluations x 49 s; 1.5 square evaluations x 230 s (docs/model.md section 6)
     assert t[("random", STAGED)]["Simulink-equivalent [h]"] == f"{3 * 49 / 3600:.2f} (0.00)"
     assert t[("random", SIMULT)]["Simulink-equivalent [h]"].startswith(f"{1.5 * 230 / 3600:.2f} (")
-    assert t[("random", STAGED)]["paper evaluations"] == "613.25 (167.41)"  # SPEC 6.4
+    assert t[("random", STAGED)]["paper evaluations"] == "613.25 (167.41)"  # docs/model.md section 6.4
 
 
 def test_performance_table(runs):
     t = _rows(T.performance_table(runs))
     assert (t[0]["optimizer"], t[0]["gains"], t[0]["ln eTxIAE median"]) == ("-", "manual", "157.00")
-    assert t[0]["paper completion [s]"] == 158.9  # SPEC 6.1
+    assert t[0]["paper completion [s]"] == 158.9  # docs/model.md section 6.1
     by = {(r["optimizer"], r["gains"]): r for r in t[1:]}
     rs = by[("random", "staged")]
     assert (rs["runs"], rs["ln eTxIAE median"], rs["not completing"]) == (2, "90.00", 1)
@@ -116,7 +116,7 @@ def test_success_and_paper_hits_tables(runs):
     assert t[("random", STAGED)]["runs reaching every threshold [95% CI]"] == _rate(1, 2)
     assert t[("cmaes", SIMULT)]["runs reaching every threshold [95% CI]"] == _rate(0, 2)
     hits = _rows(T.paper_hits_table(runs))
-    # the recorded MATLAB runs (SPEC 6.1, 6.2): attitude 6 of 12, position 4 of 12, square 1 of 4
+    # the recorded MATLAB runs (docs/model.md sections 6.1 and 6.2): attitude 6 of 12, position 4 of 12, square 1 of 4
     assert hits[0]["attitude reached [95% CI]"] == _rate(6, 12)
     assert hits[0]["position reached [95% CI]"] == _rate(4, 12)
     assert hits[0]["square reached [95% CI]"] == _rate(1, 4)

@@ -1,6 +1,6 @@
 """Speed of one gain set over a scenario set: the batch speed-up holds across scenarios.
 
-Run ``nice -n 10 python -m benchmarks.scenario_speed`` (``NUMBA_NUM_THREADS`` = the cores to
+Run ``nice -n 10 python -m benchmarks.studies.scenario_speed`` (``NUMBA_NUM_THREADS`` = the cores to
 use, 2 by default on the reference machine). It times, for one step-task gain set (the manual
 yaw gains on ``UUVStep-yaw``):
 
@@ -13,7 +13,7 @@ yaw gains on ``UUVStep-yaw``):
 * ``env.step`` of the nominal env and its ratio to the kernel call (the single-env fast path),
 
 and prints the medians, wall and CPU time, and the ratio ``n x single / batch``. The target
-(issue 9) is a ratio of at least 1.7 on 2 cores. The three are timed in interleaved rounds
+is a ratio of at least 1.7 on 2 cores. The three are timed in interleaved rounds
 (4 single calls, one scenario batch, one plain batch), so that a drift of the machine's speed
 moves them alike; the median and range of the per-round ratios are printed too. Read the wall
 times: with numba's OpenMP layer the idle pool thread spins for a while after a parallel call,
@@ -23,7 +23,6 @@ so the CPU time of a one-thread call right after a batch exceeds its wall time.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import time
 from pathlib import Path
@@ -31,6 +30,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from tuners.fileio import atomic_write_json
 from uuv_envs import MANUAL_GAINS, StepTask
 from uuv_envs.envs import default_base_gains
 from uuv_envs.gains import loop_slice
@@ -127,7 +127,7 @@ def run(n: int = 64, repeats: int = 15, scenarios: str = "all", seed: int = 0) -
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.scenario_speed", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.studies.scenario_speed", description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=64, help="scenarios in the set (default 64)")
     parser.add_argument(
         "--repeats",
@@ -156,7 +156,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"env.step (nominal): median {r['env_step_ms']:.2f} ms, kernel {r['env_step_kernel_ms']:.2f} ms, "
           f"ratio {r['env_step_over_kernel']:.3f}")
     if args.out is not None:
-        args.out.write_text(json.dumps(r, indent=2))
+        atomic_write_json(args.out, r, indent=2)
     return 0
 
 

@@ -1,15 +1,16 @@
 """Per-stage comparison of optimisers on the paper's attitude stages (roll, pitch, yaw).
 
-One command makes the table (issue 7, "a per-stage table")::
+One command makes the table::
 
-    python -m benchmarks.stage_table --seeds 10 --out docs/stage_table
+    python -m benchmarks.studies.stage_table --seeds 10 --out docs/stage_table
 
 runs each of the stages x optimisers x seeds as one :func:`tuners.run_stage` (the paper's
 budget of 200 and threshold, the stage seed derived from the run seed), in a process pool of
 ``--workers`` processes with one thread each (:func:`tuners.runner.worker_init`). Each run
-writes one JSON file under ``<out>/runs/``; a rerun skips the runs already on disk (resumable),
-unless their source hash differs from the running code's, in which case it warns (or reruns
-them with ``--rerun-stale``). It then writes ``<out>/stage_table.md`` and
+writes one JSON record under ``<out>/runs/`` (:class:`benchmarks.studies.records.RunFolder`); a
+rerun skips the runs already on disk (resumable), unless their source hash differs from the running
+code's, in which case it warns (or reruns them with ``--rerun-stale``); a damaged record is moved
+into ``<out>/runs/damaged/`` and its run rerun. It then writes ``<out>/stage_table.md`` and
 ``<out>/stage_table.csv``:
 
 * hits: runs that reached the threshold, of the seeds, with the Wilson score 95 % interval;
@@ -23,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import math
 import sys
 import time
@@ -34,6 +34,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from benchmarks.provenance import is_stale, provenance
+from benchmarks.studies.records import RunFolder
+from tuners.fileio import atomic_path, atomic_write_text
 
 __all__ = ["DEFAULT_OPTIMIZERS", "STAGES", "main", "run_one", "summarise", "write_table"]
 
@@ -67,9 +71,18 @@ COLUMNS = (
 )
 
 
-def _file_name(stage: str, optimizer: str, seed: int) -> str:
+#: The fields of a run record that :func:`summarise` reads.
+RECORD_FIELDS = ("stage", "optimizer", "seed", "budget", "reached", "evaluations", "evals_to_threshold", "best_cost",
+                 "opt_time_s")
+
+
+def _record_name(stage: str, optimizer: str, seed: int) -> str:
     safe = "".join(c if c.isalnum() or c in "-_" else "-" for c in optimizer)
-    return f"{stage}__{safe}__seed{seed}.json"
+    return f"{stage}__{safe}__seed{seed}"
+
+
+def _runs(out: Path) -> RunFolder:
+    return RunFolder(out / "runs", required=RECORD_FIELDS, indent=1)
 
 
 def _stage(name: str):
@@ -78,16 +91,8 @@ def _stage(name: str):
     return {s.name: s for s in get_plan("paper-staged").stages}[name]
 
 
-def _provenance() -> dict[str, Any] | None:
-    try:
-        from benchmarks.provenance import provenance
-    except ImportError:  # pragma: no cover - older checkouts
-        return None
-    return provenance()
-
-
-def run_one(stage: str, optimizer: str, seed: int, path: str) -> dict[str, Any]:
-    """Run one stage with one optimiser and seed; write its JSON record to ``path`` and return it."""
+def run_one(stage: str, optimizer: str, seed: int, out: str) -> dict[str, Any]:
+    """Run one stage with one optimiser and seed; write its JSON record under ``out/runs/`` and return it."""
     import tuners
 
     st = _stage(stage)
@@ -106,11 +111,9 @@ def run_one(stage: str, optimizer: str, seed: int, path: str) -> dict[str, Any]:
         "opt_time_s": float(r.opt_time_s),
         "sim_time_s": float(r.sim_time_s),
         "wall_time_s": float(r.wall_time_s),
-        "provenance": _provenance(),
+        "provenance": provenance(),
     }
-    tmp = Path(path).with_suffix(".tmp")
-    tmp.write_text(json.dumps(rec, indent=1))
-    tmp.replace(path)  # atomic: an interrupted run leaves no half record
+    _runs(Path(out)).write(_record_name(stage, optimizer, seed), rec)
     return rec
 
 
@@ -163,15 +166,14 @@ def _ev(v: float, budget: int) -> str:
 def write_table(rows: Sequence[dict[str, Any]], out: Path, command: str) -> tuple[Path, Path]:
     """Write ``stage_table.md`` and ``stage_table.csv`` under ``out``; return their paths."""
     md, csv_path = out / "stage_table.md", out / "stage_table.csv"
-    with csv_path.open("w", newline="") as f:
+    with atomic_path(csv_path) as tmp, tmp.open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(COLUMNS), extrasaction="ignore")
         w.writeheader()
-        for r in rows:
-            w.writerow({k: ("inf" if isinstance(r[k], float) and math.isinf(r[k]) else r[k]) for k in COLUMNS})
+        w.writerows(rows)  # csv writes an infinite median as "inf", as float() reads it
     lines = [
         "# Per-stage comparison: attitude stages of paper-staged",
         "",
-        f"Made by `{command}`. Budget 200, the paper's thresholds (SPEC 4.4); each run is one",
+        f"Made by `{command}`. Budget 200, the paper's thresholds (docs/model.md section 4.4); each run is one",
         "`tuners.run_stage` with the stage seed derived from the run seed.",
         "Hits: Wilson score 95 % interval. Evaluations to threshold: median over the seeds with",
         "unreached runs right-censored at the budget (`>200`: the median falls on an unreached run),",
@@ -187,7 +189,7 @@ def write_table(rows: Sequence[dict[str, Any]], out: Path, command: str) -> tupl
             f"| {_ev(r['median_evals'], b)} | [{_ev(r['median_evals_low'], b)}, {_ev(r['median_evals_high'], b)}] "
             f"| {r['median_best_iae']:.3f} | {r['opt_ms_per_eval']:.1f} |"
         )
-    md.write_text("\n".join(lines) + "\n")
+    atomic_write_text(md, "\n".join(lines) + "\n")
     return md, csv_path
 
 
@@ -203,7 +205,7 @@ def _check_names(optimizers: Sequence[str]) -> None:
 
 
 def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="python -m benchmarks.stage_table", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m benchmarks.studies.stage_table", description=__doc__.split("\n\n")[0])
     p.add_argument("--seeds", type=int, default=10, help="seeds per stage and optimiser: 0 .. N-1 from --first-seed")
     p.add_argument("--first-seed", type=int, default=0)
     p.add_argument("--out", type=Path, default=Path("docs/stage_table"))
@@ -227,36 +229,31 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: --stages must be among {', '.join(STAGES)} (got {bad}) and --optimizers non-empty", file=sys.stderr)
         return 2
     import tuners  # noqa: F401  (registers the backends)
-    from tuners.optimizer import optimizer_names, register_optimizer
 
-    if "bo" not in optimizer_names():  # pragma: no cover - before the registry lists it
-        register_optimizer("bo", "tuners.backends.bo:BO", overwrite=True)
     try:
         _check_names(optimizers)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    runs_dir = args.out / "runs"
-    runs_dir.mkdir(parents=True, exist_ok=True)
-    current = _provenance()
+    runs = _runs(args.out)
+    runs.folder.mkdir(parents=True, exist_ok=True)
+    current = provenance()
     records, todo = [], []
     stale_kept = 0
     for st in stages:
         for opt in optimizers:
             for seed in range(args.first_seed, args.first_seed + args.seeds):
-                path = runs_dir / _file_name(st, opt, seed)
-                if path.exists():
-                    try:
-                        rec = json.loads(path.read_text())
-                    except (OSError, json.JSONDecodeError):
-                        rec = None
-                    if rec is not None:
-                        stale = current is not None and (rec.get("provenance") or {}).get("source_hash") != current["source_hash"]
-                        if not (stale and args.rerun_stale):
-                            stale_kept += stale
-                            records.append(rec)
-                            continue
-                todo.append((st, opt, seed, str(path)))
+                rec = runs.read(_record_name(st, opt, seed))
+                if rec is not None:
+                    stale = is_stale(rec, current)
+                    if not (stale and args.rerun_stale):
+                        stale_kept += stale
+                        records.append(rec)
+                        continue
+                todo.append((st, opt, seed, str(args.out)))
+    for d in runs.damaged:
+        where = f"moved to {d.moved_to}" if d.moved_to is not None else "left in place"
+        print(f"warning: damaged record {d.name} ({d.reason}): {where}; its run is rerun", file=sys.stderr)
     if stale_kept:
         print(
             f"warning: {stale_kept} of the runs on disk were made by other source code (rerun them with --rerun-stale)",
@@ -278,7 +275,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                     f"({time.perf_counter() - t0:.0f} s)",
                     file=sys.stderr,
                 )
-    command = "python -m benchmarks.stage_table " + " ".join(argv if argv is not None else sys.argv[1:])
+    command = "python -m benchmarks.studies.stage_table " + " ".join(argv if argv is not None else sys.argv[1:])
     md, csv_path = write_table(summarise(records, optimizers, stages), args.out, command.strip())
     print(md.read_text())
     print(f"wrote {md} and {csv_path}", file=sys.stderr)

@@ -1,9 +1,10 @@
 """gp-bo's threshold hits on the paper's stages next to the recorded MATLAB bayesopt runs'.
 
-Run ``python -m benchmarks.gp_bo_fidelity --staged-seeds 10 --simultaneous-seeds 4 --out runs/gp_bo_fidelity``.
+Run ``python -m benchmarks.studies.gp_bo_fidelity --staged-seeds 10 --simultaneous-seeds 4 --out runs/gp_bo_fidelity``.
 Each run is ``tuners.run_plan(plan, "gp-bo", seed=s)`` with the backend's defaults (or
-``--options``), one JSON record per run in ``--out`` (an existing record is reused, so the
-command resumes). The table pools the stages as the paper reports the MATLAB runs
+``--options``), one JSON record per run in ``--out`` (:class:`benchmarks.studies.records.RunFolder`;
+an existing record of the same plan, seed and options is reused, so the command resumes; a damaged
+one is moved into ``--out/damaged/`` and rerun). The table pools the stages as the paper reports the MATLAB runs
 (:data:`tuners.paper.MATLAB_HITS`): the attitude stages (roll, pitch, yaw of paper-staged), the
 position stages (x, y, z) and the square path (paper-simultaneous). For each pool: hits / runs
 with a 95 % Wilson interval, MATLAB's with its interval, and Fisher's exact test (two-sided) of
@@ -13,13 +14,16 @@ the two 2x2 counts. ``--workers`` runs plans in parallel processes (one thread e
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from scipy.stats import binomtest, fisher_exact
+from scipy.stats import fisher_exact
 
+from benchmarks.stats import wilson_interval
+from benchmarks.studies.records import RunFolder
 from tuners.paper import MATLAB_HITS, SIMULTANEOUS, STAGED
 
 #: Which stages of which plan form each pool of MATLAB_HITS.
@@ -30,12 +34,24 @@ POOLS = {
 }
 
 
-def record_path(out: Path, plan: str, seed: int) -> Path:
-    return out / f"{plan}_seed{seed}.json"
+#: The fields of a record that the table reads.
+RECORD_FIELDS = ("plan", "seed", "options", "stages")
 
 
-def run_one(plan: str, seed: int, options: dict, path: str) -> dict:
-    """Run one plan with gp-bo and write its record (stage hits, evaluations, best costs, times)."""
+def record_name(plan: str, seed: int, options: dict) -> str:
+    """The record's file name (without ``.json``): the plan and seed, and a digest of non-default options."""
+    if not options:
+        return f"{plan}_seed{seed}"
+    digest = hashlib.sha1(json.dumps(options, sort_keys=True, separators=(",", ":")).encode()).hexdigest()[:10]
+    return f"{plan}_seed{seed}_{digest}"
+
+
+def _records(out: Path) -> RunFolder:
+    return RunFolder(out, required=RECORD_FIELDS, indent=1)
+
+
+def run_one(plan: str, seed: int, options: dict, out: str) -> dict:
+    """Run one plan with gp-bo and write its record under ``out`` (stage hits, evaluations, best costs, times)."""
     import tuners
     from tuners.runner import worker_init
 
@@ -60,14 +76,8 @@ def run_one(plan: str, seed: int, options: dict, path: str) -> dict:
             for s in r.stages
         ],
     }
-    Path(path).write_text(json.dumps(rec, indent=1))
+    _records(Path(out)).write(record_name(plan, seed, options), rec)
     return rec
-
-
-def wilson(k: int, n: int) -> tuple[float, float]:
-    """95 % Wilson score interval of k successes in n trials."""
-    ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
-    return float(ci.low), float(ci.high)
 
 
 def hit_table(records: list[dict]) -> list[dict]:
@@ -84,9 +94,9 @@ def hit_table(records: list[dict]) -> list[dict]:
                     n += 1
         mk, mn = MATLAB_HITS[pool]
         row = {"pool": pool, "hits": k, "runs": n, "matlab_hits": mk, "matlab_runs": mn}
-        row["matlab_ci"] = wilson(mk, mn)
+        row["matlab_ci"] = wilson_interval(mk, mn)
         if n:
-            row["ci"] = wilson(k, n)
+            row["ci"] = wilson_interval(k, n)
             row["fisher_p"] = float(fisher_exact([[k, n - k], [mk, mn - mk]]).pvalue)
         rows.append(row)
     return rows
@@ -111,7 +121,7 @@ def format_table(rows: list[dict]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.gp_bo_fidelity", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.studies.gp_bo_fidelity", description=__doc__.splitlines()[0])
     parser.add_argument("--staged-seeds", type=int, default=10, help="paper-staged seeds 0..k-1 (default 10)")
     parser.add_argument("--simultaneous-seeds", type=int, default=4, help="paper-simultaneous seeds 0..k-1 (default 4)")
     parser.add_argument("--options", default="{}", help="gp-bo options as JSON (default: the backend's defaults)")
@@ -127,20 +137,23 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--options must be a JSON object. Got {args.options!r} ({exc.msg}).")
     if not isinstance(options, dict):
         parser.error(f"--options must be a JSON object. Got {args.options!r}.")
-    args.out.mkdir(parents=True, exist_ok=True)
+    folder = _records(args.out)
+    folder.folder.mkdir(parents=True, exist_ok=True)
     jobs = [(STAGED, s) for s in range(args.staged_seeds)] + [(SIMULTANEOUS, s) for s in range(args.simultaneous_seeds)]
-    todo = [(p, s) for p, s in jobs if not record_path(args.out, p, s).exists()]
+    found = {(p, s): folder.read(record_name(p, s, options)) for p, s in jobs}
+    for d in folder.damaged:
+        where = f"moved to {d.moved_to}" if d.moved_to is not None else "left in place"
+        print(f"warning: damaged record {d.name} ({d.reason}): {where}; its run is rerun", flush=True)
+    todo = [job for job, rec in found.items() if rec is None]
     if todo and not args.report_only:
         print(f"running {len(todo)} plans ({len(jobs) - len(todo)} records reused) in {args.out}", flush=True)
         with ProcessPoolExecutor(max_workers=args.workers) as pool:
-            futures = [pool.submit(run_one, p, s, options, str(record_path(args.out, p, s))) for p, s in todo]
-            for f in futures:
-                rec = f.result()
+            futures = {(p, s): pool.submit(run_one, p, s, options, str(args.out)) for p, s in todo}
+            for job, f in futures.items():
+                rec = found[job] = f.result()
                 hits = sum(s["reached"] for s in rec["stages"])
                 print(f"  {rec['plan']} seed {rec['seed']}: {hits} of {len(rec['stages'])} thresholds, {rec['wall_s']:.0f} s")
-    records = [
-        json.loads(record_path(args.out, p, s).read_text()) for p, s in jobs if record_path(args.out, p, s).exists()
-    ]
+    records = [rec for rec in found.values() if rec is not None]
     print(format_table(hit_table(records)))
     return 0
 

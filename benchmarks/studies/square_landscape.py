@@ -1,6 +1,6 @@
 """The landscape of the simultaneous plan: how rare completing gains are, and what the rest says.
 
-Run ``python -m benchmarks.square_landscape [--n 6000] [--seed 5] [--out FILE.json]``. It flies
+Run ``python -m benchmarks.studies.square_landscape [--n 6000] [--seed 5] [--out FILE.json]``. It flies
 ``--n`` gain sets drawn uniformly from the paper's 18-D box on the tuning square (100 s cap, the
 ``paper-simultaneous`` stage's task) in batched kernel calls and prints:
 
@@ -31,12 +31,12 @@ Run ``python -m benchmarks.square_landscape [--n 6000] [--seed 5] [--out FILE.js
   cheapest unfinished episodes are those whose first switch would come just after the cap),
   and how many slices complete the square at any value.
 
-``python -m benchmarks.square_landscape --cliff-records DIR [--cliff-optimizer bo]`` skips the
+``python -m benchmarks.studies.square_landscape --cliff-records DIR [--cliff-optimizer bo]`` skips the
 sampling: it reads the ``uuv-bench`` records under ``DIR`` (a grid's ``--out`` folder), counts
 that optimiser's paper-simultaneous runs that flew at least one completing gain set, and runs the
 cliff probe on the best points of its runs that never completed the square.
 
-``python -m benchmarks.square_landscape --discovery DIR`` reads the same records and prints, per
+``python -m benchmarks.studies.square_landscape --discovery DIR`` reads the same records and prints, per
 optimiser, what bounds its rate of reaching 6e21: a gain set below 6e21 completes the square (the
 table counts the evaluations for which this fails: none in the 0.2 grid), so a run reaches 6e21
 only after it has flown a completing gain set. The table gives the runs that flew one within
@@ -51,7 +51,6 @@ simultaneous plan hard; it involves no optimiser.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 
@@ -60,6 +59,7 @@ from scipy.stats import spearmanr
 
 from benchmarks.provenance import provenance
 from benchmarks.stats import wilson_interval
+from tuners.fileio import atomic_write_json
 from tuners.paper import PATH_THRESHOLD
 from tuners.plans import get_plan
 from tuners.space import SearchSpace
@@ -363,7 +363,7 @@ def _print_cliff(cl: dict, what: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m benchmarks.square_landscape", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.studies.square_landscape", description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=6000, help="gain sets (default 6000)")
     ap.add_argument("--seed", type=int, default=5)
     ap.add_argument("--children", type=int, default=300, help="crossover children per block of 200 (0 skips the probe)")
@@ -397,7 +397,7 @@ def main(argv: list[str] | None = None) -> int:
             ap.error(str(exc))
         _print_discovery(table, a.discovery)
         if a.out:
-            a.out.write_text(json.dumps({"discovery": table, "provenance": provenance()}, indent=1))
+            atomic_write_json(a.out, {"discovery": table, "provenance": provenance()}, indent=1)
         return 0
     if a.cliff_records is not None:
         try:
@@ -413,7 +413,7 @@ def main(argv: list[str] | None = None) -> int:
         if cl:
             _print_cliff(cl, f"the best points of the {cl['points']} unfinished runs")
         if a.out:
-            a.out.write_text(json.dumps({"runs": counts, "cliff_probe": cl, "provenance": provenance()}, indent=1))
+            atomic_write_json(a.out, {"runs": counts, "cliff_probe": cl, "provenance": provenance()}, indent=1)
         return 0
     r = run(a.n, a.seed, children=a.children, cliff=a.cliff, cliff_gain=a.cliff_gain)
     lo_c, hi_c = r["completed_interval"]
@@ -442,7 +442,7 @@ def main(argv: list[str] | None = None) -> int:
     if r["cliff_probe"]:
         _print_cliff(r["cliff_probe"], f"the {r['cliff_probe']['points']} best unfinished draws")
     if a.out:
-        a.out.write_text(json.dumps(r, indent=1))
+        atomic_write_json(a.out, r, indent=1)
     return 0
 
 

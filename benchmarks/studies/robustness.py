@@ -1,6 +1,6 @@
 """The robustness table: nominal-tuned against robust-tuned gains over the same held-out scenarios.
 
-Run ``nice -n 10 python -m benchmarks.robustness --seeds 10`` or ``uuv-bench robustness --seeds 10
+Run ``nice -n 10 python -m benchmarks.studies.robustness --seeds 10`` or ``uuv-bench robustness --seeds 10
 --out results/`` (``--help`` for the options). For each optimiser (default ``tpe`` and ``cmaes``)
 and seed it runs
 
@@ -14,14 +14,18 @@ the training seed) with :func:`tuners.robust.closing_over_scenarios`. It writes,
 ``robustness.csv`` (one row per gain set), ``robustness.json`` (the rows, the set-up and the
 provenance of the code: :mod:`benchmarks.provenance`) and ``robustness.md`` (the table per plan
 and optimiser, :func:`benchmarks.tables.robustness_table`); each run is stored in ``out/runs/``
-as it finishes (with its provenance), and a rerun skips the runs already there.
+as it finishes (with its provenance; :class:`benchmarks.studies.records.RunFolder`), and a rerun
+skips the runs already there; a damaged run file is moved into ``out/runs/damaged/`` and its run
+rerun.
+
+Completion times are JSON numbers, or the string ``"inf"`` for a flight (or a statistic of flights)
+that did not complete within the cap; readers take them back with ``float()``.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
-import json
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -32,7 +36,9 @@ from typing import Any
 import numpy as np
 
 from benchmarks.provenance import provenance
+from benchmarks.studies.records import RunFolder
 from benchmarks.tables import markdown_table, robustness_table
+from tuners.fileio import atomic_path, atomic_write_json, atomic_write_text, json_number
 from tuners.optimizer import check_optimizer_name
 from tuners.paper import STAGED
 from tuners.plans import PLANS, Plan
@@ -54,8 +60,14 @@ COLUMNS = (
 )  # fmt: skip
 
 
-def _num(v: float) -> float | str:
-    return float(v) if math.isfinite(v) else "inf"
+#: The fields of a run file that the table and the report read.
+ROW_FIELDS = ("plan", "optimizer", "seed", "completion_rate", "n_completed", "n_scenarios", "median_completion_s",
+              "worst_completion_s", "q90_completion_s", "n_crashed", "nominal_completion_s", "evaluations")
+
+
+def _seconds(v: float) -> float | str:
+    """A completion time for JSON: NaN (no time) is stored as ``"inf"``, not completed, as readers expect."""
+    return json_number(math.inf if math.isnan(v) else v)
 
 
 def _row(plan: str, optimizer: str, seed: int | str, gains: np.ndarray, heldout: dict[str, Any], n_evals: int,
@@ -70,11 +82,11 @@ def _row(plan: str, optimizer: str, seed: int | str, gains: np.ndarray, heldout:
         "completion_rate": c.completion_rate,
         "n_completed": c.n_completed,
         "n_scenarios": c.n_scenarios,
-        "median_completion_s": _num(c.median_completion_s),
-        "worst_completion_s": _num(c.worst_completion_s),
-        "q90_completion_s": _num(c.quantiles_s["q90"]),
+        "median_completion_s": _seconds(c.median_completion_s),
+        "worst_completion_s": _seconds(c.worst_completion_s),
+        "q90_completion_s": _seconds(c.quantiles_s["q90"]),
         "n_crashed": c.n_crashed,
-        "nominal_completion_s": _num(nominal.completion_time_s),
+        "nominal_completion_s": _seconds(nominal.completion_time_s),
         "evaluations": n_evals,
         "tuning_wall_s": round(wall, 1),
         "source_hash": prov["source_hash"],
@@ -96,7 +108,7 @@ def check_arguments(*, seeds: object, optimizers: Sequence[str], budget_scale: o
                     aggregate: object, train_n: object, heldout_n: object, heldout_seed: object,
                     workers: object) -> dict[str, Any]:
     """The grid's arguments checked and normalised (``TypeError`` / ``ValueError`` naming the bad one)."""
-    owner = "benchmarks.robustness.run"
+    owner = "benchmarks.studies.robustness.run"
     if isinstance(optimizers, str) or not optimizers:
         raise ValueError(f"The 'optimizers' parameter of {owner} must be a non-empty sequence of names. "
                          f"Got {optimizers!r} instead.")
@@ -141,7 +153,8 @@ def run(
     seeds, optimizers, budget_scale, aggregate, workers = (kw[k] for k in ("seeds", "optimizers", "budget_scale",
                                                                            "aggregate", "workers"))
     out = Path(out)
-    (out / "runs").mkdir(parents=True, exist_ok=True)
+    runs = RunFolder(out / "runs", required=ROW_FIELDS, indent=None)
+    runs.folder.mkdir(parents=True, exist_ok=True)
     heldout = {"name": scenarios, "n": heldout_n, "seed": heldout_seed}
     plans = {
         STAGED: PLANS[STAGED],
@@ -151,10 +164,8 @@ def run(
         plans = {k: p.with_budget_scale(budget_scale) for k, p in plans.items()}
     tag = f"scale{budget_scale:g}_{scenarios}_{aggregate.replace(':', '')}_n{train_n}_h{heldout_n}s{heldout_seed}"
 
-    def store(path: Path, row: dict[str, Any]) -> None:
-        tmp = path.with_name(f".{path.name}.tmp")
-        tmp.write_text(json.dumps(row))
-        tmp.replace(path)
+    def store(name: str, row: dict[str, Any]) -> None:
+        runs.write(name, row)
         if on_row is not None:
             on_row(row)
         if progress:
@@ -162,23 +173,30 @@ def run(
             print(f"{row['plan']:>20} {row['optimizer']:>6} seed {row['seed']}: completion {row['completion_rate']:.3f}, "
                   f"median {med} s, worst {worst} s ({row['tuning_wall_s']:.0f} s tuning)", flush=True)
 
-    manual_path = out / "runs" / f"manual_{scenarios}_h{heldout_n}s{heldout_seed}.json"
-    if not manual_path.exists():
-        store(manual_path, _row("manual", "-", "-", np.asarray(MANUAL_GAINS), heldout, 0, 0.0))
-    grid = [(name, opt, seed, out / "runs" / f"{name}_{opt.replace(':', '-')}_{seed}_{tag}.json")
+    manual_name = f"manual_{scenarios}_h{heldout_n}s{heldout_seed}"
+    grid = [(name, opt, seed, f"{name}_{opt.replace(':', '-')}_{seed}_{tag}")
             for opt in optimizers for seed in range(seeds) for name in plans]
-    todo = [g for g in grid if not g[3].exists()]
+    found = {n: runs.read(n) for n in (manual_name, *(g[3] for g in grid))}
+    for d in runs.damaged:
+        where = f"moved to {d.moved_to}" if d.moved_to is not None else "left in place"
+        print(f"warning: damaged run file {d.name} ({d.reason}): {where}; its run is rerun", flush=True)
+    if found[manual_name] is None:
+        found[manual_name] = _row("manual", "-", "-", np.asarray(MANUAL_GAINS), heldout, 0, 0.0)
+        store(manual_name, found[manual_name])
+    todo = [g for g in grid if found[g[3]] is None]
     if workers > 1 and len(todo) > 1:
         import multiprocessing as mp
 
         pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"), initializer=worker_init)
         try:
-            running = {pool.submit(_tuned_row, name, plans[name], opt, seed, heldout): path
-                       for name, opt, seed, path in todo}
+            running = {pool.submit(_tuned_row, name, plans[name], opt, seed, heldout): file
+                       for name, opt, seed, file in todo}
             while running:  # each run is stored as soon as it finishes
                 finished, _ = wait(running, return_when=FIRST_COMPLETED)
                 for fut in finished:
-                    store(running.pop(fut), fut.result())
+                    file = running.pop(fut)
+                    found[file] = fut.result()
+                    store(file, found[file])
         except BaseException:
             for proc in list(getattr(pool, "_processes", {}).values()):  # stop the runs in flight now
                 proc.terminate()
@@ -186,9 +204,10 @@ def run(
             raise
         pool.shutdown()
     else:
-        for name, opt, seed, path in todo:
-            store(path, _tuned_row(name, plans[name], opt, seed, heldout))
-    rows = [json.loads(manual_path.read_text())] + [json.loads(g[3].read_text()) for g in grid]
+        for name, opt, seed, file in todo:
+            found[file] = _tuned_row(name, plans[name], opt, seed, heldout)
+            store(file, found[file])
+    rows = [found[manual_name]] + [found[g[3]] for g in grid]
     train = {"name": scenarios, "n": train_n, "seed": 0, "aggregate": aggregate}
     write_outputs(out, rows, heldout=heldout, train=train, budget_scale=budget_scale)
     return rows
@@ -198,14 +217,14 @@ def write_outputs(out: Path, rows: list[dict[str, Any]], *, heldout: dict[str, A
                   budget_scale: float) -> list[Path]:
     """Write ``robustness.csv``, ``robustness.json`` and ``robustness.md`` in ``out``."""
     out = Path(out)
-    with open(out / "robustness.csv", "w", newline="") as fh:
+    with atomic_path(out / "robustness.csv") as tmp, tmp.open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
         w.writeheader()
         w.writerows(rows)
     payload = {"schema_version": SCHEMA_VERSION, "provenance": provenance(), "heldout": heldout, "train": train,
                "budget_scale": budget_scale, "rows": rows}
-    (out / "robustness.json").write_text(json.dumps(payload, indent=1))
-    (out / "robustness.md").write_text(markdown(rows, heldout=heldout, train=train, budget_scale=budget_scale))
+    atomic_write_json(out / "robustness.json", payload, indent=1)
+    atomic_write_text(out / "robustness.md", markdown(rows, heldout=heldout, train=train, budget_scale=budget_scale))
     return [out / f"robustness.{ext}" for ext in ("csv", "json", "md")]
 
 
@@ -222,7 +241,7 @@ def markdown(rows: list[dict[str, Any]], *, heldout: dict[str, Any], train: dict
 
 
 def add_arguments(parser: argparse.ArgumentParser, *, out_default: Path, out_help: str) -> None:
-    """The grid's options (shared by ``python -m benchmarks.robustness`` and ``uuv-bench robustness``)."""
+    """The grid's options (shared by ``python -m benchmarks.studies.robustness`` and ``uuv-bench robustness``)."""
     parser.add_argument("--seeds", type=int, default=10, help="seeds per optimiser and plan (default 10)")
     parser.add_argument("--optimizers", nargs="+", default=["tpe", "cmaes"],
                         help="names, space- or comma-separated (default: tpe cmaes)")
@@ -261,7 +280,7 @@ def run_kwargs(args: argparse.Namespace, out: Path) -> dict[str, Any]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.robustness", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.studies.robustness", description=__doc__.splitlines()[0])
     add_arguments(parser, out_default=Path("robustness"), out_help="output folder (default ./robustness)")
     a = parser.parse_args(argv)
     kw = run_kwargs(a, a.out)

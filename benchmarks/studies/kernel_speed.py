@@ -1,6 +1,6 @@
 """Speed of the compiled episode kernel: ms per episode, single call and batched.
 
-Run ``python -m benchmarks.kernel_speed`` (or ``make bench``). It prints, for a 20 s step
+Run ``python -m benchmarks.studies.kernel_speed`` (or ``make bench``). It prints, for a 20 s step
 episode and an unfinished 100 s square episode:
 
 * the median wall time of one :func:`uuv_envs.simulate` call on one thread (the kernel call
@@ -11,7 +11,7 @@ episode and an unfinished 100 s square episode:
   and on all threads, and the batched/single throughput ratio;
 * integration steps per second;
 
-next to the original Simulink model's cost per evaluation (SPEC section 6: about 49 s per
+next to the original Simulink model's cost per evaluation (docs/model.md section 6: about 49 s per
 step evaluation and 230 s per unfinished square evaluation). Gains are drawn uniformly from
 the paper's search box with a fixed seed.
 """
@@ -19,7 +19,6 @@ the paper's search box with a fixed seed.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import time
@@ -28,6 +27,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from tuners.fileio import atomic_write_json
 from tuners.paper import SIMULINK_S_PER_EVAL as SIMULINK_S
 from uuv_envs import SEARCH_BOX, SquareTask, StepTask, search_box, simulate, simulate_batch
 from uuv_envs.envs import default_base_gains
@@ -114,7 +114,7 @@ def run(batch: int = 64, repeats: int = 30, seed: int = 0) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.kernel_speed", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.studies.kernel_speed", description=__doc__.splitlines()[0])
     parser.add_argument("--batch", type=int, default=64, help="episodes per batch (default 64)")
     parser.add_argument("--repeats", type=int, default=30, help="single calls timed (default 30)")
     parser.add_argument("--out", type=Path, default=None, help="also write the figures to this JSON file")
@@ -148,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"(measured in {time.perf_counter() - t0:.1f} s)")
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(r, indent=2))
+        atomic_write_json(args.out, r, indent=2)
     return 0
 
 

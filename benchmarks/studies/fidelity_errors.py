@@ -4,7 +4,7 @@ The bounds of ``tests/uuv_envs/test_fidelity.py`` are set from these figures (a 
 each); rerun this script after any change to the kernel and compare its output with the figures
 quoted there (a refactor that keeps the physics must print the same numbers, digit for digit)::
 
-    NUMBA_NUM_THREADS=1 python -m benchmarks.fidelity_errors [--data tests/data/simulink_runs.json]
+    NUMBA_NUM_THREADS=1 python -m benchmarks.studies.fidelity_errors [--data tests/data/simulink_runs.json]
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ def _describe(name: str, err: np.ndarray) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    default = Path(__file__).resolve().parents[1] / "tests" / "data" / "simulink_runs.json"
+    default = Path(__file__).resolve().parents[2] / "tests" / "data" / "simulink_runs.json"
     p.add_argument("--data", type=Path, default=default, help="the recorded runs (default: %(default)s)")
     args = p.parse_args(argv)
     runs = json.loads(args.data.read_text())["runs"]

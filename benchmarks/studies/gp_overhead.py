@@ -1,6 +1,6 @@
 """Optimiser overhead per iteration of the GP-based backends at n observations, in 3-D and 18-D.
 
-Run ``python -m benchmarks.gp_overhead``. Two cases on the real problems: the roll step stage
+Run ``python -m benchmarks.studies.gp_overhead``. Two cases on the real problems: the roll step stage
 (3-D, IAE, the paper's box, other loops 0) with ``--n3`` = 200 points, and the square path (18-D,
 log eTxIAE) with ``--n`` = 1000 points, gains uniform in the paper's box. Each backend is told
 the same ``n`` evaluated points, then proposes points one at a time; every proposal is evaluated
@@ -24,7 +24,6 @@ on one thread here.
 from __future__ import annotations
 
 import argparse
-import json
 import time
 import types
 from collections.abc import Callable
@@ -33,6 +32,7 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from tuners.fileio import atomic_write_json
 from uuv_envs import SEARCH_BOX, SquareTask, StepTask, simulate_batch
 
 #: The roll loop's slots in the 18 gains (x, y, z, roll, pitch, yaw; kp, ki, kd each).
@@ -199,7 +199,7 @@ def _backends(prob: _Problem, seed: int, args) -> list[tuple[str, Callable[[], l
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.gp_overhead", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.studies.gp_overhead", description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=1000, help="observations before timing, 18-D square case (default 1000)")
     parser.add_argument("--n3", type=int, default=200, help="observations before timing, 3-D roll case (default 200; 0 skips)")
     parser.add_argument("--iterations", type=int, default=40, help="timed iterations of gp-bo and bo (default 40)")
@@ -251,7 +251,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"| {r['case']} | {r['n']} | {r['backend']} | - | - | - | - | {r['note']} |")
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(results, indent=2))
+        atomic_write_json(args.out, results, indent=2)
     return 0
 
 

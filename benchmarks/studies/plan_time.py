@@ -1,6 +1,6 @@
 """End-to-end wall time of whole tuning plans (the paper's 8.41 h staged and 61.46 h simultaneous).
 
-Run ``python -m benchmarks.plan_time`` (defaults: ``gp-bo`` on both paper plans, seed 0, one
+Run ``python -m benchmarks.studies.plan_time`` (defaults: ``gp-bo`` on both paper plans, seed 0, one
 process). Prints per plan: evaluations, wall time, simulation and optimiser time, and the
 closing square evaluation; ``--optimizers`` and ``--seeds`` widen the grid.
 """
@@ -8,20 +8,20 @@ closing square evaluation; ``--optimizers`` and ``--seeds`` widen the grid.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 
 import numpy as np
 
 from tuners import run_plan
+from tuners.fileio import atomic_write_json
 from tuners.optimizer import check_optimizer_name
 from tuners.paper import REPORTED
 from tuners.plans import get_plan
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.plan_time", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.studies.plan_time", description=__doc__.splitlines()[0])
     parser.add_argument("--optimizers", default="gp-bo", help="comma-separated backends (default gp-bo)")
     parser.add_argument("--plans", default="paper-staged,paper-simultaneous")
     parser.add_argument("--seeds", type=int, default=1, help="seeds 0..n-1 (default 1)")
@@ -71,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{plan.name}: median wall {np.median(w):.1f} s over {len(w)} runs")
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(rows, indent=2))
+        atomic_write_json(args.out, rows, indent=2)
     return 0
 
 
