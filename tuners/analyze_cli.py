@@ -156,7 +156,8 @@ def analyze_main(argv: list[str] | None = None) -> int:
 
 def propose_main(argv: list[str] | None = None) -> int:
     """Entry point of ``uuv-tune propose``; returns the exit status."""
-    from tuners.propose import propose_blocks, propose_plan, write_plan
+    from tuners.plan_toml import write_plan
+    from tuners.propose import propose_blocks, propose_plan
 
     ap = _parser("uuv-tune propose", "the plan file to write (.toml)")
     ap.add_argument("--threshold", type=float, default=0.1, help="coupling above which loops share a stage")

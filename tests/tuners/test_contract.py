@@ -319,3 +319,20 @@ def test_nevergrad_is_told_the_observed_points():
     opt.observe(pts, quadratic(pts), np.log(quadratic(pts) + 1e-12))
     assert opt.optimizer.num_tell == 2
     np.testing.assert_allclose(opt.optimizer.provide_recommendation().value, pts[0])
+
+
+def test_a_scipy_local_run_starts_at_the_best_observed_point():
+    pytest.importorskip("greenlet")
+    opt = _build("scipy:Nelder-Mead")
+    pts = np.array([[0.5, 0.5, 0.5], [0.8, 0.7, 0.6], [0.1, 0.2, 0.1]])
+    c = np.array([3.0, 1.0, 2.0])
+    try:
+        opt.observe(pts, c, np.log(c))
+        u = opt.ask(1)[0]
+    finally:
+        opt.close()
+    # Nelder-Mead's first vertex is x0 (already known, so not asked); the next moves one coordinate of
+    # x0 by 5 % (scipy's nonzdelt): the point asked is the best observed one with one coordinate stepped
+    moved = ~np.isclose(u, pts[1])
+    assert moved.sum() == 1
+    np.testing.assert_allclose(u[moved], 1.05 * pts[1][moved])

@@ -177,6 +177,8 @@ class ScipyLocal:
         self._dim = int(context.dim)
         self._rng = np.random.default_rng(seed)
         self._cache: dict[bytes, float] = {}
+        self._best_observed: np.ndarray | None = None
+        self._best_observed_value = np.inf
         self._pending: np.ndarray | None = None
         self._value: float | None = None
         self._closed = False
@@ -200,6 +202,8 @@ class ScipyLocal:
 
         bounds = Bounds(np.zeros(self._dim), np.ones(self._dim))
         x0 = np.full(self._dim, 0.5) if self.options.x0 == "center" else self._rng.random(self._dim)
+        if self._best_observed is not None:  # a stage's initial points: start the first run at the best
+            x0 = self._best_observed
         opts = dict(self.options.method_options)
         while True:
             self.results.append(minimize(self._objective, x0, method=self.method, bounds=bounds, options=opts))
@@ -246,15 +250,17 @@ class ScipyLocal:
         self._value = float(log_cost[0])
         self._pending = None
 
-
     def observe(self, x: np.ndarray, cost: np.ndarray, log_cost: np.ndarray) -> None:
         """Remember points evaluated outside ask (a stage's initial points) and their ``log_cost``.
 
-        A local run that reaches one of them exactly takes its value without an evaluation; the
-        first run still starts where ``x0`` says.
+        The first local run starts at the best of them (in place of ``x0``) when they come before
+        the first ask, as a stage's initial points do; a run that reaches one of them exactly takes
+        its value without an evaluation.
         """
         for row, v in zip(np.clip(np.asarray(x, dtype=float), 0.0, 1.0), np.asarray(log_cost, dtype=float).ravel()):
             self._cache[row.tobytes()] = float(v)
+            if self._worker is None and float(v) < self._best_observed_value:
+                self._best_observed, self._best_observed_value = row.copy(), float(v)
 
     def close(self) -> None:
         """Unwind the suspended solver (no thread exists; nothing can be left waiting).
