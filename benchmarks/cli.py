@@ -65,10 +65,9 @@ def _parse_run(argv: Sequence[str]) -> argparse.Namespace:
 
 def _check_optimizers(names: list[str], parser: argparse.ArgumentParser) -> list[str]:
     """Expand the groups and check that every optimiser can be built; returns the names to run."""
-    import importlib
-
     from benchmarks.grid import expand_optimizers
-    from tuners.optimizer import check_optimizer_name, load_factory
+    from tuners.factory_check import check_factory
+    from tuners.optimizer import check_optimizer_name
 
     out = []
     for o in expand_optimizers(names):
@@ -78,16 +77,15 @@ def _check_optimizers(names: list[str], parser: argparse.ArgumentParser) -> list
         except ValueError as exc:
             if ":" not in o:
                 parser.error(str(exc))
-            mod, _, attr = o.partition(":")
-            try:  # a user factory: it must import
-                getattr(importlib.import_module(mod), attr)
+            try:  # a user factory: it must import and be a factory of an Optimizer (os:system is not)
+                check_factory(o)
             except (ImportError, AttributeError, ValueError) as imp:
                 parser.error(f"--optimizers entry {o!r} is neither a registered optimizer ({exc}) "
-                             f"nor an importable 'module:attribute' factory ({type(imp).__name__}: {imp}).")
+                             f"nor a 'module:attribute' factory of an Optimizer ({type(imp).__name__}: {imp}).")
             out.append(o)
             continue
         try:
-            load_factory(o)
+            check_factory(o)
         except (ImportError, AttributeError, ValueError) as exc:
             if from_all:
                 print(f"uuv-bench: 'all' leaves out {o!r}: it cannot be loaded ({type(exc).__name__}: {exc}).",
@@ -308,8 +306,8 @@ def _report(argv: Sequence[str]) -> int:
 
 
 def _robustness(argv: Sequence[str]) -> int:
-    from benchmarks import robustness
     from benchmarks.report import ROBUSTNESS_FOLDER, build_report
+    from benchmarks.studies import robustness
 
     p = argparse.ArgumentParser(
         prog="uuv-bench robustness",

@@ -46,11 +46,9 @@ def _terminate_workers(pool: ProcessPoolExecutor) -> None:
 
 
 def _crashed_record(spec: RunSpec, exc: BaseException) -> dict[str, Any]:
-    from dataclasses import asdict
-
     return {
         "key": spec.key,
-        "spec": asdict(spec),
+        "spec": spec.to_dict(),
         "status": "failed",
         "error": f"worker process died: {type(exc).__name__}: {exc}",
         "traceback": "",

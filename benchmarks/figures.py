@@ -2,11 +2,17 @@
 
 Each function returns a matplotlib :class:`~matplotlib.figure.Figure` (Agg canvas, no pyplot
 state) or None when there is nothing to draw.
+
+Up to ten optimisers take the colour cycle and a legend in the first panel. More (``--optimizers
+all`` is about 40) take a colour x line-style each (ten colours, four styles: 40 distinct lines) and
+one legend outside the panels, in columns, the figure widened to hold it. Figure titles are wrapped
+to the figure's width.
 """
 
 from __future__ import annotations
 
 import math
+import textwrap
 from collections.abc import Sequence
 
 import numpy as np
@@ -18,6 +24,50 @@ from benchmarks.profiles import data_profile, performance_profile
 from benchmarks.runs import Run, StageRun, optimizers_of, stage_order, stage_problems
 
 __all__ = ["curves_figure", "ecdf_figure", "winrate_figure", "profiles_figure"]
+
+
+#: Optimisers a figure shows with the colour cycle and an in-panel legend.
+INLINE_LEGEND_MAX = 10
+_COLOURS = tuple(f"C{i}" for i in range(10))
+_LINESTYLES = ("-", "--", ":", "-.")
+#: Entries per column of a legend outside the panels.
+_LEGEND_ROWS = 20
+#: Width of one column of an outside legend, inches (names such as 'nevergrad:PortfolioDiscreteOnePlusOne').
+_LEGEND_COLUMN_IN = 2.4
+#: Characters of a wrapped figure title per inch of figure width (the suptitle's large font).
+_TITLE_CHARS_PER_IN = 10
+
+
+def _styles(names: Sequence[str]) -> dict[str, dict[str, str]]:
+    """Line keywords per name: none (the colour cycle) for few names, else a colour x line style each."""
+    if len(names) <= INLINE_LEGEND_MAX:
+        return {n: {} for n in names}
+    return {n: {"color": _COLOURS[i % len(_COLOURS)], "ls": _LINESTYLES[(i // len(_COLOURS)) % len(_LINESTYLES)]}
+            for i, n in enumerate(names)}
+
+
+def _legend(fig: Figure, axes: list, n: int) -> None:
+    """The first panel's legend for few entries; else one legend right of the panels, in columns."""
+    if not axes:
+        return
+    if n <= INLINE_LEGEND_MAX:
+        axes[0].legend(fontsize=7)
+        return
+    handles: dict[str, object] = {}
+    for ax in axes:
+        for h, label in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(label, h)
+    ncols = math.ceil(len(handles) / _LEGEND_ROWS)
+    w, h = fig.get_size_inches()
+    # tall enough for the legend's rows below the (wrapped) title, which stays above the panels
+    fig.set_size_inches(w + ncols * _LEGEND_COLUMN_IN, max(h, 0.17 * min(len(handles), _LEGEND_ROWS) + 1.4))
+    fig.legend(list(handles.values()), list(handles), loc="outside right lower", ncols=ncols, fontsize=7)
+
+
+def _title(fig: Figure, text: str) -> None:
+    """``fig.suptitle`` wrapped to the figure's width (a one-panel figure is 4.2 in wide); before :func:`_legend`."""
+    width = max(30, int(fig.get_size_inches()[0] * _TITLE_CHARS_PER_IN))
+    fig.suptitle(textwrap.fill(text, width))
 
 
 def _plain_log_ticks(ax) -> None:
@@ -50,11 +100,15 @@ def curves_figure(runs: list[Run], plan: str, *, x: str = "evaluations") -> Figu
         return None
     problems = stage_problems(runs)
     fig, rows, cols = _grid(len(stages), 4.2, 3.2)
+    opts = optimizers_of(runs)
+    styles = _styles(opts)
+    axes = []
     for i, stage in enumerate(stages):
         ax = fig.add_subplot(rows, cols, i + 1)
+        axes.append(ax)
         by_opt = problems[(plan, stage)]
         first: StageRun = next(iter(by_opt.values()))[0]
-        for o in optimizers_of(runs):
+        for o in opts:
             sts = by_opt.get(o)
             if not sts:
                 continue
@@ -64,7 +118,7 @@ def curves_figure(runs: list[Run], plan: str, *, x: str = "evaluations") -> Figu
                 xs = np.arange(1, length + 1)
             else:
                 xs = np.median(np.array([np.concatenate([st.time, np.full(length - st.n, st.time[-1])]) for st in sts]), 0)
-            (line,) = ax.plot(xs, med, label=o)
+            (line,) = ax.plot(xs, med, label=o, **styles[o])
             ax.fill_between(xs, lo, hi, color=line.get_color(), alpha=0.2, lw=0)
         if first.threshold is not None:
             ax.axhline(first.threshold, color="k", ls="--", lw=0.8)
@@ -76,9 +130,8 @@ def curves_figure(runs: list[Run], plan: str, *, x: str = "evaluations") -> Figu
         ax.set_title(stage)
         ax.grid(alpha=0.3)
         _plain_log_ticks(ax)
-        if i == 0:
-            ax.legend(fontsize=7)
-    fig.suptitle(f"{plan}: best so far (median, IQR over seeds) against {x}")
+    _title(fig, f"{plan}: best so far (median, IQR over seeds) against {x}")
+    _legend(fig, axes, len(opts))
     return fig
 
 
@@ -89,15 +142,19 @@ def ecdf_figure(runs: list[Run], plan: str) -> Figure | None:
         return None
     problems = stage_problems(runs)
     fig, rows, cols = _grid(len(stages), 4.2, 3.0)
+    opts = optimizers_of(runs)
+    styles = _styles(opts)
+    axes = []
     for i, stage in enumerate(stages):
         ax = fig.add_subplot(rows, cols, i + 1)
-        for o in optimizers_of(runs):
+        axes.append(ax)
+        for o in opts:
             sts = problems[(plan, stage)].get(o)
             if not sts:
                 continue
             k = np.arange(1, max(st.budget for st in sts) + 1)
             hits = np.array([st.evals_to_target or np.inf for st in sts])
-            ax.step(k, (hits[None, :] <= k[:, None]).mean(1), where="post", label=o)
+            ax.step(k, (hits[None, :] <= k[:, None]).mean(1), where="post", label=o, **styles[o])
         ax.set_xscale("log")
         ax.set_ylim(-0.02, 1.02)
         ax.set_xlabel("evaluations")
@@ -105,9 +162,8 @@ def ecdf_figure(runs: list[Run], plan: str) -> Figure | None:
         ax.set_title(stage)
         ax.grid(alpha=0.3)
         _plain_log_ticks(ax)
-        if i == 0:
-            ax.legend(fontsize=7)
-    fig.suptitle(f"{plan}: evaluations to reach the paper's thresholds (ECDF over seeds)")
+    _title(fig, f"{plan}: evaluations to reach the paper's thresholds (ECDF over seeds)")
+    _legend(fig, axes, len(opts))
     return fig
 
 
@@ -136,6 +192,8 @@ def profiles_figure(times: dict[float, np.ndarray], dims: Sequence[int], solvers
     fig = Figure(figsize=(4.4 * len(taus), 6.4), layout="constrained")
     FigureCanvasAgg(fig)
     n_p = next(iter(times.values())).shape[0]
+    styles = _styles(solvers)
+    axes = []
     for c, tau in enumerate(taus):
         t = times[tau]
         finite = t[np.isfinite(t)]
@@ -143,9 +201,10 @@ def profiles_figure(times: dict[float, np.ndarray], dims: Sequence[int], solvers
         amax = float(units[np.isfinite(units)].max()) * 1.05 if finite.size else 2.0
         alphas = np.geomspace(0.1, max(amax, 2.0), 200)
         ax = fig.add_subplot(2, len(taus), c + 1)
+        axes.append(ax)
         d = data_profile(t, dims, alphas)
         for j, s in enumerate(solvers):
-            ax.step(alphas, d[:, j], where="post", label=s)
+            ax.step(alphas, d[:, j], where="post", label=s, **styles[s])
         ax.set_xscale("log")
         ax.set_ylim(-0.02, 1.02)
         ax.set_xlabel("evaluations / (d + 1)")
@@ -153,15 +212,13 @@ def profiles_figure(times: dict[float, np.ndarray], dims: Sequence[int], solvers
         ax.set_title(f"data profile, tau = {tau:g}")
         ax.grid(alpha=0.3)
         _plain_log_ticks(ax)
-        if c == 0:
-            ax.legend(fontsize=7)
         ax = fig.add_subplot(2, len(taus), len(taus) + c + 1)
         best = t.min(axis=1)
         rmax = float(np.nanmax(np.where(np.isfinite(t), t / best[:, None], np.nan))) if finite.size else 2.0
         ratios = np.geomspace(1.0, max(2.0, rmax * 1.05), 200)
         rho = performance_profile(t, ratios)
         for j, s in enumerate(solvers):
-            ax.step(ratios, rho[:, j], where="post", label=s)
+            ax.step(ratios, rho[:, j], where="post", label=s, **styles[s])
         ax.set_xscale("log", base=2)
         ax.set_ylim(-0.02, 1.02)
         ax.set_xlabel("evaluations / fastest solver's")
@@ -169,5 +226,6 @@ def profiles_figure(times: dict[float, np.ndarray], dims: Sequence[int], solvers
         ax.set_title(f"performance profile, tau = {tau:g}")
         ax.grid(alpha=0.3)
         _plain_log_ticks(ax)
-    fig.suptitle(f"Moré-Wild profiles over {n_p} stage problems (plan x stage x seed)")
+    _title(fig, f"Moré-Wild profiles over {n_p} stage problems (plan x stage x seed)")
+    _legend(fig, axes[:1] if len(solvers) <= INLINE_LEGEND_MAX else axes, len(solvers))
     return fig

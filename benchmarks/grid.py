@@ -14,6 +14,7 @@ from uuv_envs.validation import check_int, check_real
 
 __all__ = [
     "RunSpec",
+    "plan_digest",
     "make_grid",
     "run_one",
     "expand_optimizers",
@@ -71,6 +72,11 @@ class RunSpec:
         Backend options (JSON-able).
     closing_cap_s : float
         Cap of the closing square evaluation, s, > 0.
+    plan_digest : str or None
+        For a TOML plan, :func:`plan_digest` of its content (:func:`make_grid` fills it in), so that
+        the key follows the plan's content, not its path: an edited file is a new run, and the same
+        content in another file is the same one. None for a built-in plan; then it is left out of
+        the key, which stays what it was before the field existed.
 
     Only the types and ranges are checked here; whether the names exist is checked when the run
     starts (a record then says why it failed).
@@ -82,6 +88,7 @@ class RunSpec:
     budget_scale: float = 1.0
     options: dict[str, Any] = field(default_factory=dict)
     closing_cap_s: float = 300.0
+    plan_digest: str | None = None
 
     def __post_init__(self) -> None:
         for name in ("optimizer", "plan"):
@@ -95,11 +102,23 @@ class RunSpec:
         check_real(self.closing_cap_s, "closing_cap_s", "RunSpec", low=0.0, low_open=True)
         if not isinstance(self.options, dict):
             raise TypeError(f"The 'options' parameter of RunSpec must be a dict. Got {self.options!r} instead.")
+        if self.plan_digest is not None and not isinstance(self.plan_digest, str):
+            raise TypeError(f"The 'plan_digest' parameter of RunSpec must be a str or None. Got {self.plan_digest!r} instead.")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The spec as a record stores it: every field, ``plan_digest`` only when set.
+
+        Records of built-in plans (and their keys) are then the same as before the field existed.
+        """
+        fields = asdict(self)
+        if fields["plan_digest"] is None:
+            del fields["plan_digest"]
+        return fields
 
     @property
     def key(self) -> str:
-        """A file-safe key derived from the whole configuration."""
-        blob = json.dumps(asdict(self), sort_keys=True, separators=(",", ":"))
+        """A file-safe key derived from the whole configuration (:meth:`to_dict`)."""
+        blob = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
         digest = hashlib.sha1(blob.encode()).hexdigest()[:10]
 
         def safe(s: str) -> str:  # readable, file-safe and short; the digest keeps keys unique
@@ -108,6 +127,20 @@ class RunSpec:
             return "".join(c if c.isalnum() or c in "-_." else "-" for c in s)[:40]
 
         return f"{safe(self.plan)}__{safe(self.optimizer)}__seed{self.seed}__{digest}"
+
+
+def plan_digest(plan: Any) -> str:
+    """A short hash of a plan's content (its canonical form: every field of every stage)."""
+    from tuners.checkpoint import short_hash
+
+    return short_hash(asdict(plan), n=12)
+
+
+def _digest_of(plan: str) -> str | None:
+    """:func:`plan_digest` of a TOML plan file, None for a built-in plan."""
+    from tuners.plans import get_plan, plan_names
+
+    return None if plan in plan_names() else plan_digest(get_plan(plan))
 
 
 def make_grid(
@@ -119,8 +152,12 @@ def make_grid(
     options: dict[str, dict[str, Any]] | None = None,
     closing_cap_s: float = 300.0,
 ) -> list[RunSpec]:
-    """All runs of the grid, plans outermost (so the cheap staged runs finish first)."""
+    """All runs of the grid, plans outermost (so the cheap staged runs finish first).
+
+    A TOML plan is read now: its content's digest is part of each of its runs' specs (and keys).
+    """
     options = options or {}
+    digests = {p: _digest_of(p) for p in plans}
     return [
         RunSpec(
             optimizer=o,
@@ -129,6 +166,7 @@ def make_grid(
             budget_scale=budget_scale,
             options=dict(options.get(o, {})),
             closing_cap_s=closing_cap_s,
+            plan_digest=digests[p],
         )
         for p in plans
         for s in range(seeds)
@@ -162,13 +200,16 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
     t0 = time.time()
     record: dict[str, Any] = {
         "key": spec.key,
-        "spec": asdict(spec),
+        "spec": spec.to_dict(),
         "host": platform.node(),
         "started": t0,
         "provenance": provenance(),
     }
     try:
         plan = get_plan(spec.plan)
+        if spec.plan_digest is not None and plan_digest(plan) != spec.plan_digest:
+            raise ValueError(f"The plan file {spec.plan!r} changed after the grid was made (its content's digest is "
+                             f"{plan_digest(plan)}, the run's {spec.plan_digest}); run uuv-bench again.")
         if spec.budget_scale != 1.0:
             plan = plan.with_budget_scale(spec.budget_scale, minimum=4)
         result = run_plan(

@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from tuners.fileio import atomic_write_json
+
 __all__ = ["RecordStore", "StoredRecord", "DamagedRecord", "Scan", "check_record"]
 
 STATUSES = ("ok", "failed")
@@ -147,24 +149,11 @@ class RecordStore:
             return None
 
     def write(self, record: dict[str, Any]) -> Path:
-        """Write one record atomically."""
-        self.folder.mkdir(parents=True, exist_ok=True)
-        target = self.path(record["key"])
-        fd, tmp = tempfile.mkstemp(dir=self.folder, prefix=f".{record['key']}-", suffix=".tmp")
-        try:
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes files 0600; records are ordinary files
-            with os.fdopen(fd, "w") as f:
-                json.dump(record, f, separators=(",", ":"))
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, target)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
-        return target
+        """Write one record atomically (:func:`tuners.fileio.atomic_write_json`, compact JSON).
+
+        The temporary file is a dot-file beside the record, which :meth:`scan` skips.
+        """
+        return atomic_write_json(self.path(record["key"]), record, compact=True)
 
     def move_aside(self, path: Path, into: str) -> Path:
         """Move a record file into ``records/<into>/`` (a numbered name if taken); returns the new path."""
@@ -184,7 +173,7 @@ class RecordStore:
         if not self.folder.exists():
             return out
         for p in sorted(self.folder.glob("*.json")):
-            if not p.is_file():
+            if not p.is_file() or p.name.startswith("."):  # a temporary file of a write in progress
                 continue
             try:
                 out.records.append(self.read(p))

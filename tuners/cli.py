@@ -6,7 +6,9 @@ held-out scenarios too (completion rate, median / p90 / worst completion time, c
 
 The run folder is ``<out>/<plan>_<optimizer>_seed<seed>_<hash>``, the hash over the options,
 the budget scale, the closing cap and (only when given) the held-out scenario set, so that
-other options never overwrite a run. Each stage
+other options never overwrite a run; a plan read from a file is named ``<name>-<hash of its
+content>`` there, so that two files of one name, or an edited file, never share a folder. Every
+value is checked before any stage runs (exit 2, as for any bad input). Each stage
 is written to ``stages/<stage>.json`` in it as soon as it finishes; Ctrl-C (SIGINT) or SIGTERM
 ends the run with exit code 130 and a message, and the same command run again resumes from the
 finished stages. Nothing is left behind by a run stopped before its first stage finished.
@@ -94,6 +96,55 @@ def _heldout(args: argparse.Namespace) -> dict | None:
         if flag is None:
             raise
         raise ValueError(f"--{flag.replace('_', '-')}: {exc}") from None
+
+
+def _check_closing_cap(cap_s: float) -> None:
+    """Refuse a closing cap the simulation cannot fly, before any stage runs (the closing comes last)."""
+    from uuv_envs import PlantConfig, SquareTask
+    from uuv_envs.simulation import DEFAULT_DT, MAX_STEPS, check_dt
+
+    if not (math.isfinite(cap_s) and cap_s > 0):
+        raise ValueError(f"--closing-cap must be > 0 s. Got {cap_s} instead.")
+    plant = PlantConfig()
+    try:
+        check_dt(DEFAULT_DT, SquareTask(max_duration_s=cap_s), plant, owner="uuv-tune")
+    except ValueError:
+        longest = MAX_STEPS * DEFAULT_DT
+        if cap_s > longest:
+            why = f"at most {longest:g} s (the simulation's limit of {MAX_STEPS:.0e} steps of {DEFAULT_DT:g} s)"
+        elif cap_s < plant.control_period_s:
+            why = f"at least one control period ({plant.control_period_s:g} s)"
+        else:
+            why = f"a whole number of integration steps of {DEFAULT_DT:g} s"
+        raise ValueError(f"--closing-cap must be {why}. Got {cap_s:g} instead.") from None
+
+
+def _folder_name(plan_arg: str, plan, optimizer: str, seed: int, options: dict, budget_scale: float,
+                 closing_cap_s: float, heldout: dict | None) -> str:
+    """The run folder's name (:func:`tuners.checkpoint.run_folder_name`); a plan file's content is part of it.
+
+    A plan read from a file is named ``<name>-<hash of its content>`` (its canonical form: every
+    field of every stage), so that two files with the same ``name`` but other stages never share a
+    folder (the second would overwrite the first's ``result.json``), an edited file never resumes the
+    old stages, and the same content in another file resumes. Built-in plans keep their names.
+    """
+    import dataclasses
+
+    label = plan.name if plan_arg in plan_names() else f"{plan.name}-{short_hash(dataclasses.asdict(plan))}"
+    return run_folder_name(label, optimizer, seed, options=options, budget_scale=budget_scale,
+                           closing_cap_s=closing_cap_s, closing_scenarios=heldout)
+
+
+def _check_stage_files(store: StageStore, plan) -> None:
+    """Refuse a run folder whose ``stages`` (or one of its stage files) is something else, before any stage runs."""
+    if store.folder.exists() and not store.folder.is_dir():
+        raise ValueError(f"{str(store.folder)!r} is in the way: the run folder's 'stages' must be a folder (it holds "
+                         "the finished stages). Move it away and run again.")
+    for st in plan.stages:
+        path = store.path(st.name)
+        if path.exists() and not path.is_file():
+            raise ValueError(f"{str(path)!r} is in the way: it must be the file of stage {st.name!r} (or absent). "
+                             "Move it away and run again.")
 
 
 def _summary(result) -> str:
@@ -185,14 +236,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         plan = get_plan(args.plan)
+        loaded = plan
         optimizer = check_optimizer_name(args.optimizer)
+        from tuners.factory_check import check_factory
+
+        check_factory(optimizer)
         options = _options(args.options)
         if args.seed < 0:
             raise ValueError(f"--seed must be >= 0. Got {args.seed} instead.")
         if args.workers < 1:
             raise ValueError(f"--workers must be >= 1. Got {args.workers} instead.")
-        if not (math.isfinite(args.closing_cap) and args.closing_cap > 0):
-            raise ValueError(f"--closing-cap must be > 0 s. Got {args.closing_cap} instead.")
+        _check_closing_cap(args.closing_cap)
         if args.budget_scale != 1.0:
             plan = plan.with_budget_scale(args.budget_scale)
         heldout = _heldout(args)
@@ -200,12 +254,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         check_plan(plan)
     except (TypeError, ValueError, ImportError) as exc:
         parser.error(str(exc))
-    name = run_folder_name(
-        plan.name, optimizer, args.seed, options=options, budget_scale=args.budget_scale, closing_cap_s=args.closing_cap,
-        closing_scenarios=heldout,
-    )
+    name = _folder_name(args.plan, loaded, optimizer, args.seed, options, args.budget_scale, args.closing_cap, heldout)
     run_dir = args.out / name
     store = StageStore(run_dir)
+    try:
+        _check_stage_files(store, plan)
+    except ValueError as exc:
+        parser.error(str(exc))
     fresh: list[str] = []
     resumed: list[str] = []
 
@@ -263,6 +318,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             _remove_if_empty([run_dir / "stages", *created])
             print(f"uuv-tune: interrupted ({what}) before any stage finished; nothing was saved.", file=sys.stderr)
         return INTERRUPTED
+    except OSError as exc:  # a stage file that cannot be written (a full disk, permissions)
+        if not store.finished():
+            _remove_if_empty([run_dir / "stages", *created])
+        parser.exit(2, f"uuv-tune: error: cannot write {exc.filename or run_dir}: {exc.strerror or exc}. "
+                    f"Finished stages are kept in {store.folder}/; run the same command again to resume.\n")
     except BaseException:
         if not store.finished():
             _remove_if_empty([run_dir / "stages", *created])
@@ -274,8 +334,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     from tuners.figures import save_run_figures
 
-    path = result.save(run_dir / "result.json")
-    figures = save_run_figures(result, run_dir)
+    try:
+        path = result.save(run_dir / "result.json")
+        figures = save_run_figures(result, run_dir)
+    except OSError as exc:  # a full disk, say: every file is written atomically, so nothing half-written remains
+        parser.exit(2, f"uuv-tune: error: cannot write {exc.filename or run_dir}: {exc.strerror or exc}. The "
+                    f"finished stages are saved in {store.folder}/; run the same command again to write the "
+                    "result and the figures.\n")
     print()
     print(_summary(result))
     if resumed:
@@ -288,29 +353,39 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _mo_inherited(plan, stage, source: str) -> tuple[dict, str]:
-    """Gains of the loops ``stage`` inherits: ``manual``, ``zero`` or a JSON file (a uuv-tune result or 18 gains)."""
+    """Gains of the loops ``stage`` inherits: ``manual``, ``zero`` or a JSON file (a uuv-tune result or 18 gains).
+
+    A file is read and checked whatever the stage; for a stage that inherits no loop it is an
+    error (there is nothing to fill from it), rather than a file silently unused.
+    """
     import numpy as np
 
     from uuv_envs import MANUAL_GAINS
     from uuv_envs.gains import loop_slice
 
-    if source == "zero" or not stage.inherit:
-        return {}, source
-    if source == "manual":
-        gains = np.asarray(MANUAL_GAINS, dtype=float)
+    if source in ("zero", "manual"):
+        gains = np.zeros(18) if source == "zero" else np.asarray(MANUAL_GAINS, dtype=float)
     else:
         try:
             data = json.loads(Path(source).read_text())
         except OSError as exc:
             raise ValueError(f"--inherit must be 'manual', 'zero' or a JSON file; {source!r} cannot be read "
                              f"({exc.strerror}).") from None
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"--inherit file {source!r} is not JSON ({exc.msg}).") from None
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise ValueError(f"--inherit file {source!r} is not JSON ({getattr(exc, 'msg', exc)}).") from None
         raw = data.get("final_gains") if isinstance(data, dict) else data
-        if not (isinstance(raw, list) and len(raw) == 18 and all(isinstance(v, (int, float)) for v in raw)):
-            raise ValueError(f"--inherit file {source!r} must hold 18 gains (a list, or a uuv-tune result.json "
+        if not (isinstance(raw, list) and len(raw) == 18
+                and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in raw)
+                and all(np.isfinite(raw))):
+            raise ValueError(f"--inherit file {source!r} must hold 18 finite gains (a list, or a uuv-tune result.json "
                              "with 'final_gains').")
+        if not stage.inherit:
+            raise ValueError(f"--inherit file {source!r}: stage {stage.name!r} of plan {plan.name!r} inherits no loop, "
+                             "so there is nothing to fill from it; give it to a stage that inherits (e.g. x, y or z of "
+                             "paper-staged) or leave --inherit out.")
         gains = np.asarray(raw, dtype=float)
+    if not stage.inherit:
+        return {}, source
     by_name = {st.name: st for st in plan.stages}
     loops = [loop for dep in stage.inherit for loop in by_name[dep].loops]
     return {loop: gains[loop_slice(loop)] for loop in loops}, source
@@ -375,8 +450,11 @@ def mo_main(argv: Sequence[str] | None = None) -> int:
             as_objective(o, task, "uuv-tune mo --objectives")
     except (TypeError, ValueError, ImportError) as exc:
         parser.error(str(exc))
-    tag = short_hash({"plan": plan.name, "objectives": objectives, "budget": stage.max_evaluations,
-                      "population_size": args.population_size, "inherit": inherit_label})
+    key = {"plan": plan.name, "objectives": objectives, "budget": stage.max_evaluations,
+           "population_size": args.population_size, "inherit": inherit_label}
+    if inherit_label not in ("manual", "zero"):  # a file: the folder follows the gains it holds
+        key["inherited"] = {loop: [float(v) for v in g] for loop, g in inherited.items()}
+    tag = short_hash(key)
     folder = args.out / f"mo_{plan.name}-{stage.name}_{sampler}_seed{args.seed}_{tag}"
     from tuners.multi_objective import run_multi_objective_stage, save_front
 

@@ -8,6 +8,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from tuners.fileio import atomic_path
 from tuners.results import PlanResult
 
 __all__ = ["plot_best_so_far", "save_run_figures"]
@@ -52,7 +53,9 @@ def save_run_figures(result: PlanResult, folder: str | Path) -> list[Path]:
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     paths = [folder / "best_so_far.png"]
-    plot_best_so_far(result).savefig(paths[0], dpi=110)
+    fig = plot_best_so_far(result)
+    with atomic_path(paths[0]) as tmp:  # replaces a symlink at the target instead of writing through it
+        fig.savefig(tmp, dpi=110, format="png")
     if result.closing:
         c = result.closing_of("tuned")
         task = SquareTask(max_duration_s=c.cap_s)

@@ -97,8 +97,15 @@ def trail_image(trail: Trail | None, task: Task, *, title: str | None = None, dp
 
 
 def save_trail(path: str | Path, trail: Trail | None, task: Task, *, title: str | None = None, dpi: int = 110) -> Path:
-    """Save the figure of :func:`plot_trail` as a PNG file and return its path."""
+    """Save the figure of :func:`plot_trail` as a PNG file and return its path.
+
+    The file is written atomically (:func:`tuners.fileio.atomic_path`): a symbolic link at ``path``
+    is replaced, not written through, and a failed write (a full disk) leaves the old file.
+    """
+    from tuners.fileio import atomic_path  # imported here: uuv_envs does not import tuners at import time
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    plot_trail(trail, task, title=title).savefig(path, dpi=dpi)
+    fig = plot_trail(trail, task, title=title)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, format="png")
     return path

@@ -103,3 +103,10 @@ def test_options_for_unknown_optimizer_rejected(tmp_path, capsys):
         [*BASE, "--seeds", "1", "--workers", "1", "--options", '{"randon": {}}'], tmp_path / "out", capsys
     )
     assert "'randon'" in err
+
+
+@pytest.mark.parametrize("optimizer", ["os:system", "os:getcwd", "builtins:print", "json:dumps"])
+def test_a_module_attribute_that_is_not_an_optimizer_factory_is_refused_before_any_run(tmp_path, capsys, optimizer):
+    # these import and are callable, but cannot build an optimiser: refused up front, not a failed run
+    msg = _fails_at_start(["--optimizers", optimizer, "--plans", "paper-staged", "--quick"], tmp_path / "o", capsys)
+    assert repr(optimizer) in msg and "not a factory of an Optimizer" in msg, msg

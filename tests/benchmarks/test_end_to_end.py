@@ -8,7 +8,6 @@ import json
 import shutil
 import subprocess
 import sys
-from dataclasses import asdict
 from pathlib import Path
 
 import pytest
@@ -56,7 +55,7 @@ def test_quick_grid_local_pool_one_ok_record_per_key(quick_pool):
     for spec in specs:
         rec = records[spec.key]
         assert rec["status"] == "ok", rec.get("error")
-        assert rec["spec"] == asdict(spec)
+        assert rec["spec"] == spec.to_dict() and "plan_digest" not in rec["spec"]  # a built-in plan
         assert rec["started"] <= rec["finished"]
         r = rec["result"]
         assert (r["plan"], r["optimizer"], r["seed"]) == (spec.plan, spec.optimizer, spec.seed)

@@ -32,3 +32,48 @@ def test_profiles_figure_reaches_the_tabled_shares():
     data_ax = fig.axes[0]
     final = {ln.get_label(): ln.get_ydata()[-1] for ln in data_ax.lines}
     assert final == {"cmaes": 0.75, "random": 0.75}  # each solves 3 of the 4 problems at tau = 0.1
+
+
+def _many_runs(n_opt: int):
+    from tests.benchmarks.handmade import SIMULT, E, make_record
+
+    rng = np.random.default_rng(0)
+    recs = []
+    for i in range(n_opt):
+        for s in range(2):
+            recs.append(make_record(STAGED, f"opt-{i:02d}", s, list(rng.uniform(1.5, 6, 3)), (60.0, True, 50.0)))
+            recs.append(make_record(SIMULT, f"opt-{i:02d}", s, [E(v) for v in rng.uniform(60, 120, 2)], (90.0, True, 100.0)))
+    return load_runs(recs)
+
+
+def _inside(fig, artist) -> bool:
+    fig.canvas.draw()
+    box, page = artist.get_window_extent(), fig.bbox
+    return page.x0 - 1 <= box.x0 and box.x1 <= page.x1 + 1 and page.y0 - 1 <= box.y0 and box.y1 <= page.y1 + 1
+
+
+def test_forty_optimisers_get_forty_distinct_lines_and_a_legend_outside_the_panels():
+    runs = _many_runs(40)
+    for plan in ("paper-staged", "paper-simultaneous"):
+        for fig in (F.curves_figure(runs, plan), F.ecdf_figure(runs, plan)):
+            (ax,) = fig.axes
+            styles = {(line.get_color(), line.get_linestyle()) for line in ax.get_lines() if line.get_label().startswith("opt-")}
+            assert len(styles) == 40
+            assert ax.get_legend() is None and len(fig.legends) == 1
+            (legend,) = fig.legends
+            assert len(legend.get_texts()) == 40 and _inside(fig, legend)
+            fig.canvas.draw()
+            assert not legend.get_window_extent().overlaps(ax.get_window_extent())
+            assert _inside(fig, fig._suptitle)
+
+
+def test_a_few_optimisers_keep_the_colour_cycle_and_the_legend_in_the_first_panel():
+    runs = load_runs(records())
+    fig = F.curves_figure(runs, STAGED)
+    assert fig.axes[0].get_legend() is not None and fig.legends == []
+    assert {line.get_linestyle() for line in fig.axes[0].get_lines() if line.get_label() in ("random", "cmaes")} == {"-"}
+
+
+def test_the_title_of_a_one_panel_figure_fits_in_it():
+    fig = F.curves_figure(load_runs(records()), "paper-simultaneous", x="wall time")
+    assert len(fig.axes) == 1 and _inside(fig, fig._suptitle)

@@ -9,11 +9,9 @@ import re
 import subprocess
 import sys
 import threading
-from dataclasses import asdict
 
 import pytest
 
-from benchmarks import store as store_module
 from benchmarks.execute import pending, run_grid
 from benchmarks.grid import QUICK_SCALE, RunSpec, make_grid, run_one
 from benchmarks.store import RecordStore
@@ -53,6 +51,7 @@ def test_key_differs_when_any_field_differs():
         "budget_scale": 0.5,
         "options": {"x": 2},
         "closing_cap_s": 100.0,
+        "plan_digest": "0123456789ab",
     }
     assert set(variants) == {f.name for f in dataclasses.fields(RunSpec)}, "a field of RunSpec is not covered"
     keys = {base.key}
@@ -160,7 +159,7 @@ def test_failed_json_dump_leaves_no_file(tmp_path):
     with pytest.raises(TypeError):
         store.write({"key": "k", "status": "ok", "bad": object()})
     assert not store.path("k").exists()
-    assert list(store.folder.iterdir()) == []
+    assert not store.folder.exists() or list(store.folder.iterdir()) == []
 
 
 def test_failed_rewrite_keeps_previous_record(tmp_path):
@@ -173,21 +172,37 @@ def test_failed_rewrite_keeps_previous_record(tmp_path):
     assert [p.name for p in store.folder.iterdir()] == ["k.json"]
 
 
-def test_interrupt_mid_dump_leaves_no_partial_file(tmp_path, monkeypatch):
-    store = RecordStore(tmp_path)
-    real_dump = json.dump
+def test_interrupt_mid_write_leaves_no_partial_file(tmp_path, monkeypatch):
+    import tuners.fileio
 
-    def dump_half_then_interrupt(obj, f, **kw):
-        f.write(json.dumps(obj, **kw)[:10])
-        f.flush()
+    store = RecordStore(tmp_path)
+
+    def interrupt(fd):  # the bytes are written, not yet on disk nor renamed into place
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(store_module.json, "dump", dump_half_then_interrupt)
+    monkeypatch.setattr(tuners.fileio.os, "fsync", interrupt)
     with pytest.raises(KeyboardInterrupt):
         store.write({"key": "k", "status": "ok", "data": list(range(100))})
-    monkeypatch.setattr(store_module.json, "dump", real_dump)
+    monkeypatch.undo()
     assert not store.path("k").exists()
     assert list(store.folder.iterdir()) == []
+
+
+def test_a_record_is_compact_json_and_an_ordinary_file(tmp_path):
+    record = {"key": "k", "status": "ok", "x": [1.5, float("inf")], "name": "é"}
+    path = RecordStore(tmp_path).write(record)
+    assert path.read_bytes() == b'{"key":"k","status":"ok","x":[1.5,Infinity],"name":"\\u00e9"}'
+    (tmp_path / "plain").write_text("")  # an ordinary new file, under the process's umask
+    assert path.stat().st_mode & 0o777 == (tmp_path / "plain").stat().st_mode & 0o777
+
+
+def test_scan_skips_the_temporary_file_of_a_write_in_progress(tmp_path):
+    store = RecordStore(tmp_path)
+    store.write(record_for(RunSpec(optimizer="random", plan="paper-staged", seed=0)))
+    (store.folder / ".k-abc123.tmp.json").write_text('{"key": "k", "st')  # another process is writing it
+    scan = store.scan(quarantine=True)
+    assert len(scan.records) == 1 and scan.damaged == []
+    assert (store.folder / ".k-abc123.tmp.json").exists()
 
 
 def test_concurrent_reader_only_sees_complete_records(tmp_path):
@@ -252,7 +267,7 @@ def test_run_one_returns_failed_record_instead_of_raising(spec, error):
     assert rec["error"].startswith(error), rec["error"]
     if spec.options:  # TypeError or ValueError (declared options): it names the option
         assert re.match(r"(TypeError|ValueError): .*bogus", rec["error"]), rec["error"]
-    assert rec["key"] == spec.key and rec["spec"] == asdict(spec)
+    assert rec["key"] == spec.key and rec["spec"] == spec.to_dict()
     assert "Traceback (most recent call last)" in rec["traceback"]
     assert rec["traceback"].rstrip().splitlines()[-1].endswith(rec["error"])
     assert "result" not in rec

@@ -41,7 +41,10 @@ def _plan(tmp_path: Path, text: str = TINY) -> Path:
 
 
 def _one_dir(out: Path, prefix: str) -> Path:
-    (found,) = [p for p in out.iterdir() if re.fullmatch(re.escape(prefix) + r"_[0-9a-f]{8}", p.name)]
+    """The one folder ``<plan>[-<content hash>]_<optimizer>_seed<seed>_<hash>`` under ``out``."""
+    plan, _, rest = prefix.partition("_")
+    pattern = re.escape(plan) + r"(-[0-9a-f]{8})?_" + re.escape(rest) + r"_[0-9a-f]{8}"
+    (found,) = [p for p in out.iterdir() if re.fullmatch(pattern, p.name)]
     return found
 
 
@@ -128,13 +131,14 @@ def test_the_held_out_set_enters_the_folder_hash_only_when_given(tmp_path, no_fi
     assert main(base) == 0
     # a run without the option keeps the name of the hash as it was before the option existed
     old = short_hash({"optimizer": "random", "options": {}, "budget_scale": 1.0, "closing_cap_s": 20.0})
-    assert [p.name for p in (tmp_path / "o").iterdir()] == [f"tiny_random_seed0_{old}"]
+    (only,) = [p.name for p in (tmp_path / "o").iterdir()]
+    assert re.fullmatch(r"tiny-[0-9a-f]{8}_random_seed0_" + old, only)
     for extra in (["--closing-scenarios", "currents", "--closing-n", "2"],
                   ["--closing-scenarios", "currents", "--closing-n", "3"],
                   ["--closing-scenarios", "currents", "--closing-n", "2", "--closing-seed", "5"]):
         assert main([*base, *extra]) == 0
     assert len(list((tmp_path / "o").iterdir())) == 4
-    named = run_folder_name("tiny", "random", 0, options={}, budget_scale=1.0, closing_cap_s=20.0,
+    named = run_folder_name(only.partition("_")[0], "random", 0, options={}, budget_scale=1.0, closing_cap_s=20.0,
                             closing_scenarios={"name": "currents", "n": 2, "seed": 1000})
     assert (tmp_path / "o" / named).is_dir()
 

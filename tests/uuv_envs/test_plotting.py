@@ -80,3 +80,30 @@ def test_plotting_is_reachable_from_the_package_without_its_own_import():
         [sys.executable, "-c", "import uuv_envs, sys; print('matplotlib' in sys.modules)"], capture_output=True, text=True
     )
     assert lazy.stdout.strip() == "False"  # matplotlib is loaded only when plotting is used
+
+
+def test_save_trail_replaces_a_symlink_instead_of_writing_through_it(tmp_path):
+    outside = tmp_path / "outside.txt"
+    outside.write_text("not yours")
+    target = tmp_path / "run" / "trail.png"
+    target.parent.mkdir()
+    target.symlink_to(outside)
+    save_trail(target, None, StepTask(dof="yaw"))
+    assert outside.read_text() == "not yours"
+    assert not target.is_symlink() and target.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_save_trail_on_a_full_disk_keeps_the_old_file_and_leaves_no_temporary_file(tmp_path, monkeypatch):
+    import errno
+
+    target = tmp_path / "trail.png"
+    target.write_bytes(b"old")
+
+    def full(self, *args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(Figure, "savefig", full)
+    with pytest.raises(OSError, match="No space"):
+        save_trail(target, None, StepTask(dof="yaw"))
+    assert target.read_bytes() == b"old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["trail.png"]

@@ -21,7 +21,7 @@ def test_noisy_set_is_noisy():
 def test_nominal_scenario_reproduces_the_env_bit_for_bit(env_id):
     a = np.asarray(MANUAL_GAINS) if env_id == "UUVSquare" else YAW
     plain = gym.make(env_id, **({"max_duration_s": 30.0} if env_id == "UUVSquare" else {}))
-    robust = gym.make(env_id, scenarios="nominal", aggregate="cvar:0.9",
+    robust = gym.make(env_id, scenarios={"name": "nominal", "n": 2, "seed": 0}, aggregate="cvar:0.9",
                       **({"max_duration_s": 30.0} if env_id == "UUVSquare" else {}))
     plain.reset(seed=0)
     robust.reset(seed=0)
@@ -30,7 +30,7 @@ def test_nominal_scenario_reproduces_the_env_bit_for_bit(env_id):
     assert r0 == r1
     for key in i0:
         np.testing.assert_array_equal(i0[key], i1[key], err_msg=key)
-    assert i1["scenario_cost"].shape == (1,)
+    assert i1["scenario_cost"].shape == (2,)
 
 
 def test_info_holds_per_scenario_arrays_and_the_aggregate():

@@ -233,3 +233,34 @@ def test_several_gain_sets_over_a_set_in_one_call():
     np.testing.assert_array_equal(one.cost[0], r.cost[1])  # rows do not interact
     for j, s in enumerate(sset):  # each row is the kernel on the perturbed plant
         assert r.cost[0, j] == simulate(G, task, s.apply(PlantConfig())).cost
+
+
+@pytest.mark.parametrize("name", ["currents", "uncertain-10", "thruster-faults", "all"])
+def test_a_drawn_set_by_its_bare_name_is_refused_and_the_error_says_to_give_n(name):
+    # 'uncertain-10' is +-10 % on the parameters, not 10 scenarios: a bare name was a single draw
+    with pytest.raises(ValueError, match=r"'n'.*\{'name': '" + name + r"', 'n': 32, 'seed': 0\}"):
+        as_scenario_set(name)
+
+
+def test_the_nominal_set_by_its_bare_name_is_the_nominal_plant():
+    (only,) = as_scenario_set("nominal").scenarios
+    assert only == Scenario(name="nominal-0")
+
+
+@pytest.mark.parametrize("aggregate", ["worst", "cvar:0.9"])
+def test_a_tail_aggregate_over_a_single_scenario_is_refused(aggregate):
+    from uuv_envs.scenarios import ScenarioEvaluator
+
+    with pytest.raises(ValueError, match=r"'aggregate'.*1 scenario.*n >= 2"):
+        ScenarioEvaluator(StepTask(dof="yaw", duration_s=2.0), {"name": "uncertain-10", "n": 1, "seed": 0}, aggregate=aggregate)
+    ScenarioEvaluator(StepTask(dof="yaw", duration_s=2.0), {"name": "uncertain-10", "n": 2, "seed": 0}, aggregate=aggregate)
+    ScenarioEvaluator(StepTask(dof="yaw", duration_s=2.0), {"name": "uncertain-10", "n": 1, "seed": 0}, aggregate="mean")
+
+
+def test_gym_make_with_a_bare_set_name_and_cvar_is_refused():
+    import gymnasium as gym
+
+    import uuv_envs  # noqa: F401
+
+    with pytest.raises(ValueError, match=r"'n'"):
+        gym.make("UUVStep-x", scenarios="uncertain-10", aggregate="cvar:0.9")

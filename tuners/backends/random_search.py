@@ -7,7 +7,12 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["RandomSearch"]
+__all__ = ["RandomSearch", "MAX_BATCH"]
+
+#: Most points one :meth:`RandomSearch.ask` returns. The loop asks for the whole remaining budget,
+#: which may be huge; the generator's stream is the same however it is cut into batches, so the
+#: points (and the records of stages of up to this many evaluations) do not depend on it.
+MAX_BATCH = 1024
 
 
 class RandomSearch:
@@ -31,10 +36,17 @@ class RandomSearch:
         self._rng = np.random.default_rng(seed)
 
     def ask(self, n: int) -> np.ndarray:
-        return self._rng.random((int(n), self._dim))
+        """Up to ``min(n, MAX_BATCH)`` uniform points, shape (k, d)."""
+        return self._rng.random((max(1, min(int(n), MAX_BATCH)), self._dim))
 
     def tell(self, x: np.ndarray, cost: np.ndarray, log_cost: np.ndarray) -> None:
         pass
+
+    def observe(self, x: np.ndarray, cost: np.ndarray, log_cost: np.ndarray) -> None:
+        """Ignore points evaluated outside ask (a stage's initial points): random search learns nothing.
+
+        They still count in the stage's budget and its best, as every evaluation does.
+        """
 
     def close(self) -> None:
         pass

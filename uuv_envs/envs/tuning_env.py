@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -10,13 +11,14 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
-from uuv_envs.envs.robust import RobustCost
+from uuv_envs.envs.robust import RobustCost, aggregate_batch
 from uuv_envs.episode import Episode, EpisodeBatch
 from uuv_envs.gains import DOFS, MANUAL_GAINS, gain_labels, loop_slice, loop_slots, search_box
+from uuv_envs.objectives import as_objective
 from uuv_envs.params import PlantConfig
 from uuv_envs.simulation import DEFAULT_DT, Problem, problem, run_problem, run_problem_batch
 from uuv_envs.tasks import PAPER_WAYPOINTS, SquareTask, StepTask, Task
-from uuv_envs.validation import as_gain_array, check_bool, check_choice, check_vector
+from uuv_envs.validation import as_gain_array, as_gain_matrix, check_bool, check_choice, check_vector
 
 __all__ = ["GainTuningEnv", "UUVStepEnv", "UUVSquareEnv", "default_base_gains"]
 
@@ -64,6 +66,12 @@ class GainTuningEnv(gym.Env):
         noise_seed: int = 0,
     ) -> None:
         owner = type(self).__name__
+        if isinstance(loops, str) or not isinstance(loops, Sequence):
+            # a str is a sequence of letters ('xy' is not ('x', 'y')); the TOML plan reader refuses it too
+            raise TypeError(
+                f"The 'loops' parameter of {owner} must be a sequence of DOF names among {DOFS}, "
+                f"e.g. ('x', 'y') or ['yaw']. Got {loops!r} instead."
+            )
         loops = tuple(loops)
         if not loops or len(set(loops)) != len(loops):
             raise ValueError(
@@ -177,6 +185,43 @@ class GainTuningEnv(gym.Env):
         if self.robust is None:
             return run_problem_batch(np.ascontiguousarray(gains, dtype=np.float64), self.problem)
         return self.robust.batch(gains, self.problem, self.np_random if rng is None else rng)[0]
+
+    def evaluate(self, actions: object, objectives: Sequence[object] | None = None) -> EpisodeBatch:
+        """Fly a batch of actions (shape (k, d), the action's units) in one kernel call: the env's cost per row.
+
+        Each row becomes the 18 gains as :meth:`step` maps an action (the action's loops over
+        ``base_gains``) and is flown as :meth:`evaluate_gains` flies gain rows (the same kernel
+        call and, with ``scenarios``, the same aggregate, noise seeds from ``np_random``). This is
+        the cost function of the tuning loops.
+
+        ``objectives`` (two or more values of :func:`uuv_envs.objectives.as_objective`) replace
+        the env's own objective for a cost vector: ``cost`` and ``log_cost`` then have shape
+        (k, m), column j being objective j (with ``scenarios``: ``cost`` the env's aggregate of
+        the objective over the scenarios, ``log_cost`` the aggregate of its logs), and the other
+        fields are those of the env's own batch.
+
+        Raises
+        ------
+        ValueError
+            If ``actions`` is not of shape (k, d) or holds NaN or inf.
+        """
+        a = as_gain_matrix(actions, self.action_labels, self._name, name="actions")
+        full = np.tile(self.base_gains, (a.shape[0], 1))
+        full[:, self.slots] = a
+        if objectives is None:
+            return self.evaluate_gains(full)
+        objs = [as_objective(o, self.task, self._name) for o in objectives]
+        ev = self.robust.evaluator if self.robust is not None else None
+        if ev is None:
+            b = run_problem_batch(full, self.problem)
+            vals = [o.evaluate(b, self.task, self.problem.plant) for o in objs]
+            return replace(b, cost=np.column_stack([c for c, _ in vals]), log_cost=np.column_stack([lc for _, lc in vals]))
+        res = ev.run(full, ev.draw_seeds(self.np_random))
+        k, n = res.cost.shape
+        vals = [o.evaluate(res.batch, self.task, ev.problem.plant) for o in objs]
+        cost = np.column_stack([np.atleast_1d(ev.aggregate(c.reshape(k, n))) for c, _ in vals])
+        log_cost = np.column_stack([np.atleast_1d(ev.aggregate.of_logs(lc.reshape(k, n))) for _, lc in vals])
+        return replace(aggregate_batch(res), cost=cost, log_cost=log_cost)
 
     def render(self) -> np.ndarray | None:
         """An RGB image (H, W, 3) of the last episode's trail, drawn as in the paper's figures."""

@@ -46,8 +46,19 @@ class GainTuningVectorEnv(VectorEnv):
         return np.tile(self.template.base_gains, (self.num_envs, 1))
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
-        """Reset all sub-environments; the observations are the constant contexts."""
-        super().reset(seed=seed if not isinstance(seed, list) else seed[0])
+        """Reset all sub-environments; the observations are the constant contexts.
+
+        ``seed`` is an int, None, or a list of ``num_envs`` seeds; every row of a step shares the
+        vector env's one generator, seeded by the list's first entry.
+        """
+        if isinstance(seed, (list, tuple)):
+            if len(seed) != self.num_envs:
+                raise ValueError(
+                    f"The 'seed' parameter of {type(self).__name__}.reset must be an int, None or a list of "
+                    f"num_envs = {self.num_envs} seeds. Got a list of {len(seed)}: {list(seed)!r} instead."
+                )
+            seed = seed[0]
+        super().reset(seed=seed)
         self._reset_done = True
         return self._observations(), {}
 

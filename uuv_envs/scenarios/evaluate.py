@@ -97,6 +97,13 @@ class ScenarioEvaluator:
     ) -> None:
         self.scenarios: ScenarioSet = as_scenario_set(scenarios, owner)
         self.aggregate: Aggregate = parse_aggregate(aggregate, owner)
+        if self.aggregate.kind != "mean" and len(self.scenarios) < 2:
+            # the worst case or a CVaR of one draw is that draw's cost: a robust cost in name only
+            raise ValueError(
+                f"The 'aggregate' parameter of {owner} is {self.aggregate.label!r}, a tail of the scenarios' costs, "
+                f"but the set {self.scenarios.name!r} holds 1 scenario: give a set of n >= 2 scenarios "
+                "(e.g. {'name': 'uncertain-10', 'n': 32, 'seed': 0}) or aggregate 'mean'."
+            )
         nominal = problem(task, plant, dt=dt, owner=owner)
         self.task: Task = task
         self.plant: PlantConfig = nominal.plant

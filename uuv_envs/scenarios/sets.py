@@ -38,6 +38,8 @@ from uuv_envs.validation import check_choice, check_int, did_you_mean
 __all__ = ["ScenarioSet", "SET_NAMES", "as_scenario_set"]
 
 SET_NAMES: tuple[str, ...] = ("nominal", "currents", "uncertain-10", "thruster-faults", "all")
+#: The size the error of a bare set name suggests (:func:`as_scenario_set`).
+SUGGESTED_N = 32
 
 _N_THRUSTERS = 8
 _G = VehicleParams().gravity_mps2
@@ -241,8 +243,11 @@ def _toml_value(v: object) -> str:
 
 
 def as_scenario_set(value: object, owner: str = "scenarios") -> ScenarioSet:
-    """A :class:`ScenarioSet` from a set, a set name (n = 1, seed 0), a ``.toml`` path, or the
-    serialisable mapping ``{"name": <set name>, "n": int, "seed": int}`` / ``{"toml": path}``.
+    """A :class:`ScenarioSet` from a set, a ``.toml`` path, the serialisable mapping
+    ``{"name": <set name>, "n": int, "seed": int}`` / ``{"toml": path}``, or the bare name ``"nominal"``.
+
+    The other named sets are random draws, so a bare name (which would be a single draw, read by
+    a user as a set) is refused: the error shows the mapping with ``n`` (:data:`SUGGESTED_N`).
 
     Raises
     ------
@@ -258,6 +263,13 @@ def as_scenario_set(value: object, owner: str = "scenarios") -> ScenarioSet:
             raise ValueError(
                 f"The 'scenarios' parameter of {owner} must be one of {', '.join(map(repr, SET_NAMES))}, a .toml path, "
                 f"a ScenarioSet or a mapping {{'name', 'n', 'seed'}}. Got {value!r} instead." + did_you_mean(value, SET_NAMES)
+            )
+        if value != "nominal":  # one draw of a random set is not a set: the size must be said
+            raise ValueError(
+                f"The 'scenarios' parameter of {owner} names the set {value!r} without its size: its scenarios are "
+                f"drawn at random, so give 'n' (and a seed) as a mapping, e.g. {{'name': {value!r}, 'n': "
+                f"{SUGGESTED_N}, 'seed': 0}}. A bare name means one scenario only for 'nominal'"
+                + (" ('uncertain-10' is +-10 % on the parameters, not 10 scenarios)." if value == "uncertain-10" else ".")
             )
         return ScenarioSet.sample(value, 1, 0)
     if isinstance(value, Mapping):
