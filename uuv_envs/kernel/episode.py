@@ -14,6 +14,14 @@ numba's on-disk cache keys a compiled function by its own file and bytecode only
 in another kernel module would not recompile the inlined physics. The two entry points are
 therefore closures over a hash of every kernel module's source: numba puts closure variables
 in its cache key, so any edit in the package compiles afresh.
+
+Each compiled variant (plain or measured, per source hash) also gets its own cache files, through
+its own ``__qualname__`` (numba names a function's cache index after it). numba's cache is not
+safe for concurrent writers of one index: two processes that compile *different* functions of one
+index at once (the workers of a cold ``uuv-bench --workers 2``) can each pick the same data-file
+number, so that one key ends up pointing at the other function's machine code, and the measured
+kernel silently runs the plain one. With one function per index, concurrent writers can only
+store the same code.
 """
 
 from __future__ import annotations
@@ -95,8 +103,13 @@ def source_key(folder: Path = Path(__file__).parent) -> int:
 SOURCE_KEY = source_key()
 
 
+def _own_cache(func, kind: str, source_key: int, measured: bool):
+    """Give ``func`` a qualified name of its own, hence cache files of its own (module docstring)."""
+    func.__qualname__ = f"{kind}_{'measured' if measured else 'plain'}_{source_key:015x}"
+    return func
+
+
 def _make_episode(source_key: int, measured: bool):
-    @nb.njit(**JIT)
     def episode(gains, p, task, waypoints, out, switch_times, rec_t, rec_ref, rec_meas, rec_thrust, abort, seed):
         """Simulate one whole episode and write its cost and metrics into ``out``.
 
@@ -465,11 +478,10 @@ def _make_episode(source_key: int, measured: bool):
             out[O_SETTLING] = math.inf
             out[O_SSE] = 0.0 if mode == MODE_SQUARE else math.inf
 
-    return episode
+    return nb.njit(**JIT)(_own_cache(episode, "episode", source_key, measured))
 
 
 def _make_batch(source_key: int, measured: bool):
-    @nb.njit(parallel=True, **JIT)
     def batch(gains, plants, task, waypoints, out, switch_times, abort, seeds):
         """Run :func:`run_episode` for every row of ``gains`` (m, 18) across cores.
 
@@ -495,7 +507,7 @@ def _make_batch(source_key: int, measured: bool):
             else:
                 run_episode(gains[b], p, task, waypoints, out[b], switch_times[b], rec_t, rec_2, rec_3, rec_4, abort, sd)
 
-    return batch
+    return nb.njit(parallel=True, **JIT)(_own_cache(batch, "batch", source_key, measured))
 
 
 # Two compiled variants: ``measured`` is a closure constant, so the plain one has no trace of the

@@ -64,3 +64,16 @@ def test_the_cache_key_covers_every_kernel_module(tmp_path):
     for fn in (episode.run_episode, episode.run_batch):
         cells = [c.cell_contents for c in fn.py_func.__closure__]
         assert episode.SOURCE_KEY in cells
+
+
+def test_each_compiled_variant_has_cache_files_of_its_own():
+    """numba names a cache index after the function's qualified name; two functions sharing one index can
+    swap machine code when two cold processes compile them at once (the measured kernel then runs the
+    plain one). Each entry point must therefore have its own name, carrying the source hash."""
+    from uuv_envs import kernel as K
+
+    entries = (K.run_episode, K.run_episode_measured, K.run_batch, K.run_batch_measured)
+    names = [e.py_func.__qualname__ for e in entries]
+    assert len(set(names)) == len(entries), names
+    assert all(f"{K.SOURCE_KEY:015x}" in n for n in names), names
+    assert [("measured" in n) for n in names] == [False, True, False, True]
