@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from tuners.fileio import atomic_write_json
+from uuv_envs.fileio import atomic_write_json
 
 __all__ = ["RecordStore", "StoredRecord", "DamagedRecord", "Scan", "check_record"]
 
@@ -149,7 +149,7 @@ class RecordStore:
             return None
 
     def write(self, record: dict[str, Any]) -> Path:
-        """Write one record atomically (:func:`tuners.fileio.atomic_write_json`, compact JSON).
+        """Write one record atomically (:func:`uuv_envs.fileio.atomic_write_json`, compact JSON).
 
         The temporary file is a dot-file beside the record, which :meth:`scan` skips.
         """

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from uuv_envs.fileio import atomic_path, atomic_write_json, atomic_write_text, json_number
 from uuv_envs.gains import DOFS, GAIN_LABELS, MANUAL_GAINS
 from uuv_envs.validation import as_gain_array, did_you_mean
 
@@ -88,8 +89,11 @@ def _heatmap(matrix: np.ndarray, title: str, path: Path, *, xlabel: str, ylabel:
     ax.set_title(title, fontsize=9)
     fig.colorbar(im, ax=ax)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=120)
+    finally:
+        plt.close(fig)
 
 
 def _parser(prog: str, out_help: str) -> argparse.ArgumentParser:
@@ -114,42 +118,56 @@ def _analysis(spec: str):
     return analyze(gains, fallback_omegas=fallback)
 
 
-def analyze_main(argv: list[str] | None = None) -> int:
-    """Entry point of ``uuv-tune analyze``; returns the exit status."""
-    ap = _parser("uuv-tune analyze", "directory for the tables and figures")
-    args = ap.parse_args(argv)
-    try:
-        res = _analysis(args.gains)
-    except (TypeError, ValueError, json.JSONDecodeError) as exc:
-        print(f"uuv-tune analyze: error: {exc}", file=sys.stderr)
-        return 2
-    out = Path(args.out)
+def _write_analysis(res, out: Path, tag: str) -> None:
+    """The tables, ``analysis.json`` and the heatmaps of ``res`` into ``out``, each file written atomically."""
     out.mkdir(parents=True, exist_ok=True)
-    tag = f"gains = {args.gains}"
-    (out / "interaction.csv").write_text(_table_csv(res.interaction, DOFS, DOFS, "stepped\\disturbed"))
-    (out / "caused_iae.csv").write_text(_table_csv(res.caused_iae, DOFS, DOFS, "stepped\\disturbed"))
-    (out / "rga.csv").write_text(_table_csv(res.rga, DOFS, DOFS, "loop\\input"))
-    (out / "interaction.md").write_text(
+    atomic_write_text(out / "interaction.csv", _table_csv(res.interaction, DOFS, DOFS, "stepped\\disturbed"))
+    atomic_write_text(out / "caused_iae.csv", _table_csv(res.caused_iae, DOFS, DOFS, "stepped\\disturbed"))
+    atomic_write_text(out / "rga.csv", _table_csv(res.rga, DOFS, DOFS, "loop\\input"))
+    atomic_write_text(
+        out / "interaction.md",
         f"Empirical interaction matrix ({tag}): IAE caused in the column loop by the paper's step of the row "
-        "loop, relative to the column loop's own step IAE.\n\n" + _table_md(res.interaction, DOFS, DOFS, "stepped")
+        "loop, relative to the column loop's own step IAE.\n\n" + _table_md(res.interaction, DOFS, DOFS, "stepped"),
     )
-    (out / "rga.md").write_text(
+    atomic_write_text(
+        out / "rga.md",
         f"|RGA| rows at each loop's crossover ({tag}); frequencies (rad/s): "
         + ", ".join(f"{d} {w:.3g}" for d, w in zip(DOFS, res.omegas))
         + "\n\n"
-        + _table_md(res.rga, DOFS, DOFS, "loop")
+        + _table_md(res.rga, DOFS, DOFS, "loop"),
     )
     payload = {
         "gains": res.gains.tolist(),
-        "interaction": [[v if np.isfinite(v) else "inf" for v in r] for r in res.interaction.tolist()],
+        "interaction": [[json_number(v) for v in r] for r in res.interaction.tolist()],
         "caused_iae": res.caused_iae.tolist(),
         "rga": res.rga.tolist(),
         "omegas": res.omegas.tolist(),
         "crossover": [v if np.isfinite(v) else None for v in res.crossover.tolist()],
     }
-    (out / "analysis.json").write_text(json.dumps(payload, indent=1))
+    atomic_write_json(out / "analysis.json", payload)
     _heatmap(res.interaction, f"interaction ({tag})", out / "interaction.png", xlabel="disturbed loop", ylabel="stepped loop")
     _heatmap(res.rga, f"|RGA| at crossover ({tag})", out / "rga.png", xlabel="input", ylabel="loop")
+
+
+def analyze_main(argv: list[str] | None = None) -> int:
+    """Entry point of ``uuv-tune analyze``; returns the exit status."""
+    ap = _parser("uuv-tune analyze", "directory for the tables and figures")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        print(f"uuv-tune analyze: error: --out {str(out)!r} is an existing file; give a directory.", file=sys.stderr)
+        return 2
+    try:
+        res = _analysis(args.gains)
+    except (TypeError, ValueError, json.JSONDecodeError) as exc:
+        print(f"uuv-tune analyze: error: {exc}", file=sys.stderr)
+        return 2
+    tag = f"gains = {args.gains}"
+    try:
+        _write_analysis(res, out, tag)
+    except OSError as exc:  # a full disk, a read-only folder: the message, not a traceback
+        print(f"uuv-tune analyze: error: cannot write into {str(out)!r}: {exc}", file=sys.stderr)
+        return 2
     print(f"wrote {out}/interaction.*, rga.*, caused_iae.csv, analysis.json")
     return 0
 

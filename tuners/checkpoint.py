@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from tuners.fileio import atomic_write_json
+from uuv_envs.fileio import atomic_write_json
 from tuners.names import safe_file_name
 from tuners.results import SCHEMA_VERSION, StageResult
 

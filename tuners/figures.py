@@ -8,7 +8,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from tuners.fileio import atomic_path
+from uuv_envs.fileio import atomic_path
 from tuners.results import PlanResult
 
 __all__ = ["plot_best_so_far", "save_run_figures"]

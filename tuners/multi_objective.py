@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from tuners.fileio import atomic_path, atomic_write_json, json_number
+from uuv_envs.fileio import atomic_path, atomic_write_json, json_number
 from tuners.loop import StageContext, Tally, drive, stage_seed
 from tuners.plan_model import Stage
 from uuv_envs.episode import EpisodeBatch

@@ -13,12 +13,11 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from tuners.fileio import atomic_write_text
 from tuners.local_box import AROUND, LocalBox
 from tuners.names import safe_file_name
 from tuners.plan_model import Plan, Stage
+from uuv_envs.fileio import atomic_write_text
+from uuv_envs.toml_text import toml_value
 from uuv_envs.validation import did_you_mean
 
 __all__ = ["PLAN_SUFFIX", "is_plan_path", "plan_from_dict", "load_plan", "plan_to_toml", "write_plan"]
@@ -125,46 +124,30 @@ def load_plan(path: str | Path) -> Plan:
     return plan_from_dict(data, source=str(path))
 
 
-def _toml_value(v: Any) -> str:
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, np.integer)):
-        return str(int(v))
-    if isinstance(v, (float, np.floating)):
-        return repr(float(v))
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
-    if isinstance(v, Sequence):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(f"Cannot write {v!r} to TOML.")
-
-
 def plan_to_toml(plan: Plan, *, header: str = "") -> str:
     """The plan in the TOML schema of README "Plans" (what :func:`tuners.plans.load_plan` reads)."""
     lines = [f"# {ln}" for ln in header.splitlines()]
-    lines.append(f"name = {_toml_value(plan.name)}")
+    lines.append(f"name = {toml_value(plan.name)}")
     for st in plan.stages:
-        lines += ["", "[[stages]]", f"name = {_toml_value(st.name)}", f"env = {_toml_value(st.env_id)}"]
-        lines.append(f"loops = {_toml_value(list(st.loops))}")
+        lines += ["", "[[stages]]", f"name = {toml_value(st.name)}", f"env = {toml_value(st.env_id)}"]
+        lines.append(f"loops = {toml_value(list(st.loops))}")
         lines.append(f"max_evaluations = {st.max_evaluations}")
         if st.cost_threshold is not None:
-            lines.append(f"cost_threshold = {_toml_value(st.cost_threshold)}")
+            lines.append(f"cost_threshold = {toml_value(st.cost_threshold)}")
         if st.inherit:
-            lines.append(f"inherit = {_toml_value(list(st.inherit))}")
+            lines.append(f"inherit = {toml_value(list(st.inherit))}")
         if isinstance(st.box, LocalBox):
             lines.append(f"box = {st.box.to_toml()}")
         elif st.box is not None:
-            lines.append(f"box = {_toml_value([list(r) for r in st.box])}")
+            lines.append(f"box = {toml_value([list(r) for r in st.box])}")
         if st.initial_around:
             lines.append('initial_points = "around"')
         elif st.initial_points:
-            lines.append(f"initial_points = {_toml_value([list(r) for r in st.initial_points])}")
+            lines.append(f"initial_points = {toml_value([list(r) for r in st.initial_points])}")
         if any(g != 0.0 for g in st.base_gains):
-            lines.append(f"base_gains = {_toml_value(list(st.base_gains))}")
+            lines.append(f"base_gains = {toml_value(list(st.base_gains))}")
         if st.env_kwargs:
-            lines.append(f"env_kwargs = {_toml_value(dict(st.env_kwargs))}")
+            lines.append(f"env_kwargs = {toml_value(dict(st.env_kwargs))}")
     return "\n".join(lines) + "\n"
 
 

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from tuners.fileio import atomic_write_json, json_number
+from uuv_envs.fileio import atomic_write_json, json_number
 
 __all__ = ["Evaluation", "StageResult", "ClosingEvaluation", "ScenarioClosing", "PlanResult", "SCHEMA_VERSION"]
 

@@ -8,7 +8,6 @@ default) and one PNG figure per environment is written.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from collections.abc import Sequence
@@ -19,6 +18,7 @@ import numpy as np
 
 import uuv_envs  # noqa: F401  (registers the environments)
 from uuv_envs.envs import ENV_IDS
+from uuv_envs.fileio import atomic_write_json
 from uuv_envs.gains import GAIN_LABELS, MANUAL_GAINS
 
 __all__ = ["main", "evaluate_all"]
@@ -100,7 +100,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     rows = evaluate_all(gains, square_cap_s=args.square_cap, out=args.out)
     print(_table(rows))
     finite = [{k: (v if not isinstance(v, float) or math.isfinite(v) else str(v)) for k, v in r.items()} for r in rows]
-    (args.out / "evaluation.json").write_text(json.dumps({"gains": gains.tolist(), "rows": finite}, indent=2))
+    atomic_write_json(args.out / "evaluation.json", {"gains": gains.tolist(), "rows": finite}, indent=2)
     print(f"\nfigures and evaluation.json written to {args.out}/")
     return 0
 

@@ -13,6 +13,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from uuv_envs.fileio import atomic_path
 from uuv_envs.simulation import Trail
 from uuv_envs.tasks import SquareTask, StepTask, Task
 
@@ -99,11 +100,9 @@ def trail_image(trail: Trail | None, task: Task, *, title: str | None = None, dp
 def save_trail(path: str | Path, trail: Trail | None, task: Task, *, title: str | None = None, dpi: int = 110) -> Path:
     """Save the figure of :func:`plot_trail` as a PNG file and return its path.
 
-    The file is written atomically (:func:`tuners.fileio.atomic_path`): a symbolic link at ``path``
+    The file is written atomically (:func:`uuv_envs.fileio.atomic_path`): a symbolic link at ``path``
     is replaced, not written through, and a failed write (a full disk) leaves the old file.
     """
-    from tuners.fileio import atomic_path  # imported here: uuv_envs does not import tuners at import time
-
     path = Path(path)
     fig = plot_trail(trail, task, title=title)
     with atomic_path(path) as tmp:

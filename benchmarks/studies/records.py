@@ -2,7 +2,7 @@
 
 A study (:mod:`benchmarks.studies.stage_table`, :mod:`benchmarks.studies.robustness`) stores each
 finished run as ``<folder>/<name>.json``, the name derived from the run's configuration, so that a
-rerun skips what is there. A record is written with :func:`tuners.fileio.atomic_write_json` (a reader
+rerun skips what is there. A record is written with :func:`uuv_envs.fileio.atomic_write_json` (a reader
 never sees half a record). A file that cannot be read back as a record of the study (not JSON, not an
 object, a required field missing) is *damaged*: it is moved into ``<folder>/damaged/`` (never deleted,
 a numbered name if taken, as :class:`benchmarks.store.RecordStore` does with the grid's records) and
@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from tuners.fileio import atomic_write_json
+from uuv_envs.fileio import atomic_write_json
 
 __all__ = ["RunFolder", "Damaged"]
 

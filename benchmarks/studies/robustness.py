@@ -38,7 +38,7 @@ import numpy as np
 from benchmarks.provenance import provenance
 from benchmarks.studies.records import RunFolder
 from benchmarks.tables import markdown_table, robustness_table
-from tuners.fileio import atomic_path, atomic_write_json, atomic_write_text, json_number
+from uuv_envs.fileio import atomic_path, atomic_write_json, atomic_write_text, json_number
 from tuners.optimizer import check_optimizer_name
 from tuners.paper import STAGED
 from tuners.plans import PLANS, Plan

@@ -30,7 +30,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from tuners.fileio import atomic_write_json
+from uuv_envs.fileio import atomic_write_json
 from uuv_envs import MANUAL_GAINS, StepTask
 from uuv_envs.envs import default_base_gains
 from uuv_envs.gains import loop_slice

@@ -59,7 +59,7 @@ from scipy.stats import spearmanr
 
 from benchmarks.provenance import provenance
 from benchmarks.stats import wilson_interval
-from tuners.fileio import atomic_write_json
+from uuv_envs.fileio import atomic_write_json
 from tuners.paper import PATH_THRESHOLD
 from tuners.plans import get_plan
 from tuners.space import SearchSpace

@@ -37,7 +37,7 @@ import numpy as np
 
 from benchmarks.provenance import is_stale, provenance
 from benchmarks.studies.records import RunFolder
-from tuners.fileio import atomic_path, atomic_write_text
+from uuv_envs.fileio import atomic_path, atomic_write_text
 
 __all__ = ["DEFAULT_OPTIMIZERS", "STAGES", "main", "run_one", "summarise", "write_table"]
 

@@ -173,14 +173,14 @@ def test_failed_rewrite_keeps_previous_record(tmp_path):
 
 
 def test_interrupt_mid_write_leaves_no_partial_file(tmp_path, monkeypatch):
-    import tuners.fileio
+    import uuv_envs.fileio
 
     store = RecordStore(tmp_path)
 
     def interrupt(fd):  # the bytes are written, not yet on disk nor renamed into place
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(tuners.fileio.os, "fsync", interrupt)
+    monkeypatch.setattr(uuv_envs.fileio.os, "fsync", interrupt)
     with pytest.raises(KeyboardInterrupt):
         store.write({"key": "k", "status": "ok", "data": list(range(100))})
     monkeypatch.undo()

@@ -168,3 +168,13 @@ def test_figures_replace_a_symlink_in_the_run_folder_instead_of_writing_through_
         assert victim.read_text() == "keep me", name
         assert not (run / name).is_symlink(), name
     assert (run / "best_so_far.png").read_bytes()[:8] == PNG and (run / "closing_square.png").read_bytes()[:8] == PNG
+
+
+def test_analyze_out_an_existing_file_exits_2_and_leaves_the_file(tmp_path, capsys):
+    from tuners.analyze_cli import analyze_main
+
+    target = tmp_path / "notes.txt"
+    target.write_text("mine")
+    assert analyze_main(["--gains", "manual", "--out", str(target)]) == 2
+    assert "is an existing file" in capsys.readouterr().err
+    assert target.read_text() == "mine"

@@ -31,8 +31,10 @@ from typing import Any
 
 import numpy as np
 
+from uuv_envs.fileio import atomic_write_text
 from uuv_envs.params import VehicleParams
 from uuv_envs.scenarios.scenario import Scenario
+from uuv_envs.toml_text import toml_value
 from uuv_envs.validation import check_choice, check_int, did_you_mean
 
 __all__ = ["ScenarioSet", "SET_NAMES", "as_scenario_set"]
@@ -195,18 +197,16 @@ class ScenarioSet:
 
     def to_toml(self) -> str:
         """The set as TOML text (read back by :meth:`from_toml_text`)."""
-        lines = [f"name = {_toml_value(self.name)}", ""]
+        lines = [f"name = {toml_value(self.name)}", ""]
         for s in self.scenarios:
             lines.append("[[scenarios]]")
-            lines += [f"{k} = {_toml_value(v)}" for k, v in s.to_dict().items()]
+            lines += [f"{k} = {toml_value(v)}" for k, v in s.to_dict().items()]
             lines.append("")
         return "\n".join(lines)
 
     def save_toml(self, path: str | Path) -> Path:
         """Write :meth:`to_toml` to ``path``."""
-        path = Path(path)
-        path.write_text(self.to_toml())
-        return path
+        return atomic_write_text(path, self.to_toml())
 
     @classmethod
     def from_toml_text(cls, text: str, *, source: str = "scenario set") -> ScenarioSet:
@@ -226,20 +226,6 @@ class ScenarioSet:
         except OSError as exc:
             raise ValueError(f"The scenario file {str(path)!r} cannot be read: {exc.strerror}.") from None
         return cls.from_toml_text(text, source=str(path))
-
-
-def _toml_value(v: object) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        return repr(v)  # shortest round-trip form
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(f"Cannot write {v!r} to TOML.")
 
 
 def as_scenario_set(value: object, owner: str = "scenarios") -> ScenarioSet:
