@@ -11,6 +11,7 @@ from typing import Any
 
 from benchmarks.grid import RunSpec, run_one
 from benchmarks.store import RecordStore
+from tuners.pools import terminate_workers
 from tuners.runner import single_thread_env, worker_init
 
 __all__ = ["pending", "run_grid", "connect_scheduler"]
@@ -29,20 +30,6 @@ def _pool_worker_init() -> None:
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     worker_init()
-
-
-def _terminate_workers(pool: ProcessPoolExecutor) -> None:
-    """Stop a pool's workers now (their runs in flight are lost) without waiting for them."""
-    terminate = getattr(pool, "terminate_workers", None)  # Python >= 3.14
-    if terminate is not None:  # pragma: no cover - newer Python
-        terminate()
-        return
-    procs = list((getattr(pool, "_processes", None) or {}).values())  # stdlib detail, Python < 3.14
-    for proc in procs:
-        if proc.is_alive():
-            proc.terminate()
-    for proc in procs:
-        proc.join(10)
 
 
 def _crashed_record(spec: RunSpec, exc: BaseException) -> dict[str, Any]:
@@ -161,7 +148,7 @@ def run_grid(
                             broken = True
                             finish(_crashed_record(s, exc))
             except BaseException:  # Ctrl-C or SIGTERM: the runs in flight are lost, not waited for
-                _terminate_workers(pool)
+                terminate_workers(pool)
                 pool.shutdown(wait=True, cancel_futures=True)
                 raise
             pool.shutdown(wait=True)

@@ -1,7 +1,9 @@
-"""Provenance of a benchmark record: the project's version, a hash of its source, library versions.
+"""Provenance of a benchmark record: the project's version, a hash of its source, library versions, the machine.
 
 Every record written by ``uuv-bench`` carries :func:`provenance` so that a rerun can tell a
-record made by this code from one made by other code (:func:`is_stale`).
+record made by this code from one made by other code (:func:`is_stale`), and a reader can tell
+on which CPU and BLAS kernels it was made (GP trajectories differ between them; see
+:mod:`tuners.provenance`).
 """
 
 from __future__ import annotations
@@ -11,6 +13,8 @@ import hashlib
 from importlib import metadata
 from pathlib import Path
 from typing import Any
+
+from tuners import provenance as _tp
 
 __all__ = ["PACKAGES", "LIBRARIES", "source_hash", "library_versions", "provenance", "is_stale"]
 
@@ -41,13 +45,7 @@ def source_hash(root: str | Path | None = None) -> str:
 
 def library_versions() -> dict[str, str | None]:
     """Installed version of each of :data:`LIBRARIES` (None when not installed)."""
-    out: dict[str, str | None] = {}
-    for name in LIBRARIES:
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = None
-    return out
+    return _tp.library_versions(LIBRARIES)
 
 
 def _project_version() -> str | None:
@@ -59,11 +57,13 @@ def _project_version() -> str | None:
 
 @functools.lru_cache(maxsize=1)
 def provenance() -> dict[str, Any]:
-    """``{"version", "source_hash", "libraries"}`` of the code running in this process (cached).
+    """``{"version", "source_hash", "libraries", "machine"}`` of the code running in this process (cached).
 
-    Computed once per process: a worker reports the source it started with.
+    Computed once per process: a worker reports the source it started with. ``machine`` is
+    :func:`tuners.provenance.machine` (CPU model, BLAS kernels and their thread counts).
     """
-    return {"version": _project_version(), "source_hash": source_hash(), "libraries": library_versions()}
+    return {"version": _project_version(), "source_hash": source_hash(), "libraries": library_versions(),
+            "machine": _tp.machine()}
 
 
 def is_stale(record: dict[str, Any], current: dict[str, Any] | None = None) -> bool:

@@ -17,9 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
+from tuners.gain_files import read_gains_file
 from uuv_envs.fileio import atomic_path, atomic_write_json, atomic_write_text, json_number
-from uuv_envs.gains import DOFS, GAIN_LABELS, MANUAL_GAINS
-from uuv_envs.validation import as_gain_array, did_you_mean
+from uuv_envs.gains import DOFS, MANUAL_GAINS
+from uuv_envs.validation import did_you_mean
 
 __all__ = ["analyze_main", "propose_main", "resolve_gains"]
 
@@ -29,8 +30,7 @@ NAMED = ("manual", "zero", "model-based")
 def resolve_gains(spec: str) -> np.ndarray:
     """The 18 gains named by ``spec``: 'manual', 'zero', 'model-based', or a file.
 
-    A file is JSON (a list of 18 numbers, or an object with ``gains`` or ``final_gains`` - a
-    ``result.json``) or whitespace/comma-separated text of 18 numbers.
+    A file is read by :func:`tuners.gain_files.read_gains_file` (JSON, a ``result.json``, or text).
     """
     if spec == "manual":
         return np.array(MANUAL_GAINS)
@@ -46,14 +46,7 @@ def resolve_gains(spec: str) -> np.ndarray:
             f"The '--gains' option must be one of {', '.join(map(repr, NAMED))} or an existing file. Got {spec!r} instead."
             + did_you_mean(spec, NAMED)
         )
-    text = path.read_text()
-    if path.suffix == ".json":
-        data = json.loads(text)
-        if isinstance(data, dict):
-            data = data.get("final_gains", data.get("gains"))
-    else:
-        data = [float(t) for t in text.replace(",", " ").split()]
-    return as_gain_array(data, GAIN_LABELS, "uuv-tune analyze", name="gains")
+    return read_gains_file(path, "--gains")
 
 
 def _table_md(matrix: np.ndarray, rows: tuple[str, ...], cols: tuple[str, ...], corner: str) -> str:

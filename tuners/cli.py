@@ -360,30 +360,21 @@ def _mo_inherited(plan, stage, source: str) -> tuple[dict, str]:
     """
     import numpy as np
 
+    from tuners.gain_files import read_gains_file
     from uuv_envs import MANUAL_GAINS
     from uuv_envs.gains import loop_slice
 
     if source in ("zero", "manual"):
         gains = np.zeros(18) if source == "zero" else np.asarray(MANUAL_GAINS, dtype=float)
     else:
-        try:
-            data = json.loads(Path(source).read_text())
-        except OSError as exc:
-            raise ValueError(f"--inherit must be 'manual', 'zero' or a JSON file; {source!r} cannot be read "
-                             f"({exc.strerror}).") from None
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise ValueError(f"--inherit file {source!r} is not JSON ({getattr(exc, 'msg', exc)}).") from None
-        raw = data.get("final_gains") if isinstance(data, dict) else data
-        if not (isinstance(raw, list) and len(raw) == 18
-                and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in raw)
-                and all(np.isfinite(raw))):
-            raise ValueError(f"--inherit file {source!r} must hold 18 finite gains (a list, or a uuv-tune result.json "
-                             "with 'final_gains').")
+        if not source.lower().endswith(".json"):
+            raise ValueError(f"--inherit must be 'manual', 'zero' or a JSON file (a uuv-tune result.json or a list of "
+                             f"18 gains). Got {source!r} instead.")
+        gains = read_gains_file(source, "--inherit")
         if not stage.inherit:
             raise ValueError(f"--inherit file {source!r}: stage {stage.name!r} of plan {plan.name!r} inherits no loop, "
                              "so there is nothing to fill from it; give it to a stage that inherits (e.g. x, y or z of "
                              "paper-staged) or leave --inherit out.")
-        gains = np.asarray(raw, dtype=float)
     if not stage.inherit:
         return {}, source
     by_name = {st.name: st for st in plan.stages}

@@ -25,6 +25,7 @@ from tuners.closing import check_closing_scenarios, closing_evaluation, closing_
 from tuners.loop import run_stage
 from tuners.optimizer import check_optimizer_name, check_options
 from tuners.plan_model import Plan, Stage, check_plan
+from tuners.pools import terminate_workers
 from tuners.results import ClosingEvaluation, PlanResult, ScenarioClosing, StageResult
 from uuv_envs import MANUAL_GAINS
 from uuv_envs.gains import loop_slice
@@ -75,17 +76,6 @@ def _stage_worker_init() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _terminate(pool: ProcessPoolExecutor) -> None:
-    """End the pool's worker processes now (an interrupted run does not wait for its stages)."""
-    # ProcessPoolExecutor has no public way to stop running work before Python 3.14
-    # (terminate_workers); its _processes mapping is the documented-by-source way in.
-    for proc in list(getattr(pool, "_processes", {}).values()):
-        try:
-            proc.terminate()
-        except (OSError, AttributeError):  # pragma: no cover - already gone
-            pass
-
-
 @contextmanager
 def _pool_closer():
     """Yields ``register(pool) -> pool``; shuts the registered pools down on exit.
@@ -103,7 +93,7 @@ def _pool_closer():
         yield register
     except BaseException:
         for p in pools:
-            _terminate(p)
+            terminate_workers(p)
             p.shutdown(wait=False, cancel_futures=True)
         raise
     else:

@@ -38,13 +38,14 @@ import numpy as np
 from benchmarks.provenance import provenance
 from benchmarks.studies.records import RunFolder
 from benchmarks.tables import markdown_table, robustness_table
-from uuv_envs.fileio import atomic_path, atomic_write_json, atomic_write_text, json_number
 from tuners.optimizer import check_optimizer_name
 from tuners.paper import STAGED
 from tuners.plans import PLANS, Plan
+from tuners.pools import terminate_workers
 from tuners.robust import HELDOUT_N, HELDOUT_SEED, ROBUST_STAGED, closing_over_scenarios, paper_staged_robust
 from tuners.runner import closing_evaluation, run_plan, worker_init
 from uuv_envs import MANUAL_GAINS
+from uuv_envs.fileio import atomic_path, atomic_write_json, atomic_write_text, json_number
 from uuv_envs.scenarios import SET_NAMES, parse_aggregate
 from uuv_envs.validation import check_choice, check_int, check_real
 
@@ -198,8 +199,7 @@ def run(
                     found[file] = fut.result()
                     store(file, found[file])
         except BaseException:
-            for proc in list(getattr(pool, "_processes", {}).values()):  # stop the runs in flight now
-                proc.terminate()
+            terminate_workers(pool)  # stop the runs in flight now
             pool.shutdown(wait=False, cancel_futures=True)
             raise
         pool.shutdown()

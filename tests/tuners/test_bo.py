@@ -82,15 +82,33 @@ def test_valley_minimum_and_its_neighbourhood_are_as_documented():
     assert np.mean(f > 200) > 0.01  # the cliff
 
 
+#: Seeds, budget and level of the valley test. Below 7 is the valley (its floor is 2.0, its edge on
+#: the face u0 = 0 about 6.2; the plateau is 28 to 31): 0.434 % of the box, so random search with
+#: 100 points gets there with probability 1 - (1 - 0.00434)^100 = 0.353.
+VALLEY_SEEDS, VALLEY_BUDGET, VALLEY_LEVEL = range(12), 100, 7.0
+#: Least number of the 12 seeds on which bo must reach the valley. GP trajectories depend on the BLAS
+#: kernels, so a seed's outcome can differ between CPUs. Measured (budget 100, one BLAS thread as here)
+#: under OPENBLAS_CORETYPE=Haswell, Sandybridge (seeds 0-23) and Prescott (seeds 0-11): bo reached the
+#: valley on 19 of 24, 19 of 24 and 12 of 12 seeds, and on all of seeds 0-11 under each kernel. The
+#: kernel mostly decides whether bo ends on the valley's floor (2.0) or on its face (6.2), both below
+#: 7, so at this level no seed's outcome differed between the kernels (at level 5, 2 of 24 did).
+#: The threshold leaves room for 4 seeds to flip from hit to miss on another machine: with a flip rate
+#: of 8 % per seed (the one-sided 95 % bound after 0 flips in 36 comparisons), 5 or more flips of 12
+#: have probability 0.2 %. Even treating seeds as independent draws at the pooled rate 50 / 60 = 0.83
+#: (mean 10, standard deviation 1.3), fewer than 8 hits has probability 4 %. Random search reaches
+#: the valley on 3 of these 12 seeds; it gets 8 or more with probability 2.7 %.
+VALLEY_MIN_HITS = 8
+
+
+@pytest.mark.slow
 def test_bo_finds_the_narrow_valley_that_random_search_misses():
-    budget, seeds, target = 60, range(4), 5.0
     bo_hits = rs_hits = 0
-    for s in seeds:
-        _, y = _run(BO(context=_context(3, budget), seed=s), valley_beside_cliff, budget)
-        bo_hits += y.min() < target
-        rs = np.random.default_rng(s).random((budget, 3))
-        rs_hits += valley_beside_cliff(rs).min() < target
-    assert bo_hits >= 3
+    for s in VALLEY_SEEDS:
+        _, y = _run(BO(context=_context(3, VALLEY_BUDGET), seed=s), valley_beside_cliff, VALLEY_BUDGET)
+        bo_hits += y.min() < VALLEY_LEVEL
+        rs = np.random.default_rng(s).random((VALLEY_BUDGET, 3))
+        rs_hits += valley_beside_cliff(rs).min() < VALLEY_LEVEL
+    assert bo_hits >= VALLEY_MIN_HITS, (bo_hits, rs_hits)
     assert bo_hits > rs_hits
 
 

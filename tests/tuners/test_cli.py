@@ -23,8 +23,14 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def _run_dir(out: Path, prefix: str) -> Path:
-    """The one run folder under ``out`` named ``<prefix>_<hash>``."""
-    (found,) = [p for p in out.iterdir() if re.fullmatch(re.escape(prefix) + r"_[0-9a-f]{8}", p.name)]
+    """The one run folder under ``out`` named ``<prefix>_<hash>``.
+
+    ``prefix`` is ``<plan>_<optimizer>_seed<seed>``; a plan read from a file is named
+    ``<plan>-<content hash>`` in the folder's name, which the pattern allows.
+    """
+    plan, _, rest = prefix.partition("_")
+    pattern = re.escape(plan) + r"(-[0-9a-f]{8})?_" + re.escape(rest) + r"_[0-9a-f]{8}"
+    (found,) = [p for p in out.iterdir() if re.fullmatch(pattern, p.name)]
     return found
 
 
@@ -224,7 +230,7 @@ def test_the_run_folder_depends_on_options_budget_scale_and_cap(tmp_path, no_fig
     for extra in runs:
         assert main([*base, *extra]) == 0
     folders = sorted((tmp_path / "o").iterdir())
-    assert len(folders) == len(runs) and all(f.name.startswith("p_cmaes_seed0_") for f in folders)
+    assert len(folders) == len(runs) and all(re.fullmatch(r"p-[0-9a-f]{8}_cmaes_seed0_[0-9a-f]{8}", f.name) for f in folders)
     assert main([*base, "--options", '{"population_size": 4}']) == 0  # the same arguments: the same folder
     assert len(list((tmp_path / "o").iterdir())) == len(runs)
 
@@ -241,6 +247,9 @@ class _Broken:
     def tell(self, x, cost, log_cost):  # pragma: no cover
         pass
 
+    def observe(self, x, cost, log_cost):  # pragma: no cover
+        pass
+
     def close(self):
         pass
 
@@ -254,8 +263,8 @@ def test_a_run_that_fails_before_any_stage_finishes_leaves_no_folder(tmp_path):
 
 # --------------------------------------------------------------------------- interruption and resume
 
-#: Stage 'a' (10 quick evaluations) finishes at once; stage 'b' (120 evaluations of 10 s pitch
-#: steps, about 1 s here) inherits from it and is running when the signal arrives.
+#: Stage 'a' (10 quick evaluations) finishes at once; stage 'b' (40 evaluations of 10 s pitch
+#: steps) inherits from it. The interrupted runs pause on cue (tests/tuners/pausing_optimizer.py).
 RESUME_PLAN = """\
 name = "resume"
 [[stages]]
@@ -268,12 +277,22 @@ name = "b"
 env = "UUVStep-pitch"
 env_kwargs = { duration_s = 10.0 }
 inherit = ["a"]
-max_evaluations = 120
+max_evaluations = 40
 """
 
+#: cmaes, delegated call for call, pausing on the first ask of one stage when asked to.
+PAUSING = "tests.tuners.pausing_optimizer:PausingCMAES"
 
-def _start(args: list[str]) -> subprocess.Popen:
+
+def _start(args: list[str], pause_in: str | None = None, marker: Path | None = None) -> subprocess.Popen:
+    """``uuv-tune *args`` in its own process group; with ``pause_in``, a :data:`PAUSING` run stops in that stage."""
+    from tests.tuners.pausing_optimizer import FILE_VAR, STAGE_VAR
+
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env.pop(STAGE_VAR, None)
+    env.pop(FILE_VAR, None)
+    if pause_in is not None:
+        env.update({STAGE_VAR: pause_in, FILE_VAR: str(marker)})
     return subprocess.Popen(
         [sys.executable, "-m", "tuners", *args],
         stdout=subprocess.PIPE,
@@ -285,42 +304,45 @@ def _start(args: list[str]) -> subprocess.Popen:
     )
 
 
-def _wait_for(path_glob, out: Path, proc: subprocess.Popen, timeout: float = 120.0) -> None:
+def _wait_for(marker: Path, proc: subprocess.Popen, timeout: float = 600.0) -> None:
+    """Wait until ``marker`` exists (the run has paused); fail if the run ends first or after ``timeout`` s."""
     t0 = time.monotonic()
-    while not list(out.glob(path_glob)):
+    while not marker.exists():
         assert proc.poll() is None, proc.communicate()
-        assert time.monotonic() - t0 < timeout, f"{path_glob} did not appear"
+        assert time.monotonic() - t0 < timeout, f"{marker} did not appear"
         time.sleep(0.02)
 
 
 def test_sigint_saves_finished_stages_and_a_rerun_resumes_to_the_uninterrupted_result(tmp_path, capsys, no_figures):
     plan = _plan_file(tmp_path, RESUME_PLAN)
-    args = ["--plan", str(plan), "--optimizer", "cmaes", "--seed", "3", "--no-progress", "--closing-cap", "20"]
-    out = tmp_path / "out"
-    proc = _start([*args, "--out", str(out)])
+    common = ["--plan", str(plan), "--seed", "3", "--no-progress", "--closing-cap", "20"]
+    args = [*common, "--optimizer", PAUSING]
+    out, marker = tmp_path / "out", tmp_path / "paused"
+    proc = _start([*args, "--out", str(out)], pause_in="b", marker=marker)
     try:
-        _wait_for("*/stages/a.json", out, proc)
+        _wait_for(marker, proc)  # stage a is saved and stage b is running
         os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C reaches the whole foreground group
-        _, err = proc.communicate(timeout=120)
+        _, err = proc.communicate(timeout=600)
     finally:
         if proc.poll() is None:  # pragma: no cover - only if the run hung
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
     assert proc.returncode == 130, err
     assert "Traceback" not in err
-    run_dir = _run_dir(out, "resume_cmaes_seed3")
+    (run_dir,) = out.glob("resume*_seed3_*")  # the one run folder
     assert "interrupted (SIGINT). 1 of 2 stages are saved" in err and "run the same command again" in err
     assert [p.name for p in (run_dir / "stages").iterdir()] == ["a.json"] and not (run_dir / "result.json").exists()
     saved = (run_dir / "stages" / "a.json").read_text()
 
-    assert main([*args, "--out", str(out)]) == 0  # the same command resumes
+    assert main([*args, "--out", str(out)]) == 0  # the same command resumes (no pause: cmaes itself)
     printed = capsys.readouterr().out
     assert "resuming in" in printed and "resumed: a loaded from" in printed
     assert (run_dir / "stages" / "a.json").read_text() == saved  # loaded, not rerun
     resumed = PlanResult.load(run_dir / "result.json")
 
-    assert main([*args, "--out", str(tmp_path / "fresh")]) == 0  # uninterrupted
-    fresh = PlanResult.load(_run_dir(tmp_path / "fresh", "resume_cmaes_seed3") / "result.json")
+    assert main([*common, "--optimizer", "cmaes", "--out", str(tmp_path / "fresh")]) == 0  # uninterrupted cmaes
+    (fresh_dir,) = (tmp_path / "fresh").glob("resume*_cmaes_seed3_*")
+    fresh = PlanResult.load(fresh_dir / "result.json")
     for a, b in zip(resumed.stages, fresh.stages, strict=True):
         assert [(e.gains, e.cost) for e in a.evaluations] == [(e.gains, e.cost) for e in b.evaluations]
     assert resumed.final_gains == fresh.final_gains
@@ -328,14 +350,13 @@ def test_sigint_saves_finished_stages_and_a_rerun_resumes_to_the_uninterrupted_r
 
 
 def test_sigterm_before_any_stage_finishes_ends_cleanly_and_leaves_no_folder(tmp_path):
-    plan = _plan_file(tmp_path, RESUME_PLAN.replace("max_evaluations = 10", "max_evaluations = 5000", 1))
-    out = tmp_path / "new" / "out"
-    proc = _start(["--plan", str(plan), "--optimizer", "cmaes", "--no-progress", "--out", str(out)])
+    plan = _plan_file(tmp_path, RESUME_PLAN)
+    out, marker = tmp_path / "new" / "out", tmp_path / "paused"
+    proc = _start(["--plan", str(plan), "--optimizer", PAUSING, "--no-progress", "--out", str(out)], pause_in="a", marker=marker)
     try:
-        _wait_for("*", out, proc)  # the run folder exists: the stage is running
-        time.sleep(0.5)
+        _wait_for(marker, proc)  # the first stage is running
         proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=120)
+        _, err = proc.communicate(timeout=600)
     finally:
         if proc.poll() is None:  # pragma: no cover
             os.killpg(proc.pid, signal.SIGKILL)

@@ -179,10 +179,14 @@ def probe(names, configs=((3, 50, 1), (3, 300, 1), (18, 50, 1), (18, 300, 1), (1
 
 @pytest.fixture(scope="module")
 def reports() -> dict[str, dict]:
-    """member -> member_report, computed once, 2 subprocesses at a time, 120 s each at most."""
+    """member -> member_report, computed once, 2 subprocesses at a time.
+
+    Each has 600 s at most: a guard against a hang (a member takes a few seconds on a quiet machine),
+    generous enough that a machine busy with other work does not fail the test.
+    """
     pytest.importorskip("nevergrad")
     with ThreadPoolExecutor(2) as pool:
-        out = pool.map(lambda m: in_subprocess(f"member_report({m!r})", 120.0), MEMBERS)
+        out = pool.map(lambda m: in_subprocess(f"member_report({m!r})", 600.0), MEMBERS)
         return dict(zip(MEMBERS, out))
 
 

@@ -414,14 +414,30 @@ def test_the_work_of_one_episode_is_bounded(dt):
 _INTERRUPT_SCRIPT = """
 import signal, sys, threading, time, os
 import numpy as np
-from uuv_envs import MANUAL_GAINS, SquareTask, simulate
-simulate(MANUAL_GAINS, SquareTask(max_duration_s=1.0))  # compile / load the cache first
-threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
+from uuv_envs import SquareTask, simulate
+from uuv_envs.simulation import INTERRUPTIBLE_STEPS, MAX_STEPS
+
+GAINS = np.zeros(18)  # no thrust: the square is never completed, so the episode runs to its cap
+DT = 2.5e-5
+LONG = SquareTask(max_duration_s=1200.0)  # 4.8e7 steps, just below MAX_STEPS
+assert INTERRUPTIBLE_STEPS < LONG.max_duration_s / DT <= MAX_STEPS
+simulate(GAINS, SquareTask(max_duration_s=1.0), dt=DT)  # compile / load the cache first
 t0 = time.perf_counter()
+simulate(GAINS, SquareTask(max_duration_s=LONG.max_duration_s / 100), dt=DT)  # 1 % of the long episode, inline
+one_percent = time.perf_counter() - t0
+sent = []
+
+def interrupt_once_the_kernel_runs():
+    while not any(t.name == "uuv_envs-kernel" and t.is_alive() for t in threading.enumerate()):
+        time.sleep(0.001)
+    sent.append(time.perf_counter())
+    os.kill(os.getpid(), signal.SIGINT)
+
+threading.Thread(target=interrupt_once_the_kernel_runs, daemon=True).start()
 try:
-    simulate(MANUAL_GAINS, SquareTask(max_duration_s=300.0), dt=2.5e-5)  # 1.2e7 steps, seconds of work
+    simulate(GAINS, LONG, dt=DT)
 except KeyboardInterrupt:
-    print("interrupted after", round(time.perf_counter() - t0, 2), flush=True)
+    print("interrupted after", time.perf_counter() - sent[0], "one percent", one_percent, flush=True)
     sys.exit(0)
 print("finished without interruption", flush=True)
 sys.exit(1)
@@ -429,11 +445,18 @@ sys.exit(1)
 
 
 def test_a_long_episode_stops_on_ctrl_c():
-    """Issue 10 item 5: a long compiled call ignored SIGINT; it must raise KeyboardInterrupt promptly."""
-    proc = subprocess.run([sys.executable, "-c", _INTERRUPT_SCRIPT], capture_output=True, text=True, timeout=300)
+    """A long compiled call must raise KeyboardInterrupt promptly on SIGINT.
+
+    The signal is sent once the kernel's helper thread runs an episode that cannot finish first
+    (it never completes the square and runs 4.8e7 steps). The reaction (the kernel polls its abort
+    flag every 1024 steps, the main thread wakes every 0.05 s) must take under 10 % of that
+    episode's length, estimated in the same process (so under the same load) from 1 % of it.
+    """
+    proc = subprocess.run([sys.executable, "-c", _INTERRUPT_SCRIPT], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    waited = float(proc.stdout.split("interrupted after")[1])
-    assert waited < 2.0  # the 0.5 s timer plus the poll (every 1024 steps, ~0.2 ms), far below the full run
+    words = proc.stdout.split()
+    waited, one_percent = float(words[words.index("after") + 1]), float(words[words.index("percent") + 1])
+    assert waited < 10.0 * one_percent, (waited, one_percent)
 
 
 def test_the_kernel_polls_its_abort_flag():

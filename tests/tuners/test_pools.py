@@ -1,0 +1,36 @@
+"""Stopping a pool's workers at once (an interrupted run must not wait for its work in flight)."""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import threading
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+from tuners.pools import terminate_workers
+
+
+def test_terminate_workers_stops_a_worker_that_would_run_for_minutes():
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"))
+    started = pool.submit(time.sleep, 0)  # wait until the worker exists (an event, not a delay)
+    started.result(timeout=120)
+    pool.submit(time.sleep, 600)
+    procs = list(pool._processes.values())  # the test looks at the stdlib detail the function must handle
+    assert procs and all(p.is_alive() for p in procs)
+    done = threading.Event()
+
+    def stop() -> None:
+        terminate_workers(pool)
+        done.set()
+
+    threading.Thread(target=stop, daemon=True).start()
+    assert done.wait(60), "terminate_workers waited for the work in flight"
+    assert not any(p.is_alive() for p in procs)
+    pool.shutdown(wait=False, cancel_futures=True)
+
+
+def test_terminate_workers_on_a_pool_already_shut_down_is_harmless():
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"))
+    pool.submit(abs, -1).result(timeout=120)
+    pool.shutdown()
+    terminate_workers(pool)
