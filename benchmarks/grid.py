@@ -25,7 +25,7 @@ __all__ = [
 
 #: Budget multiplier of the ``--quick`` profile (paper budgets x 0.05: 10/5 and 50 evaluations).
 QUICK_SCALE = 0.05
-#: The full default grid's optimisers (issue 7): the paper's BO, our BO, and the field's families.
+#: The full default grid's optimisers: the paper's BO, our BO, and the field's families.
 DEFAULT_OPTIMIZERS = (
     "gp-bo",
     "bo",

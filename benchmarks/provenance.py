@@ -21,7 +21,7 @@ __all__ = ["PACKAGES", "LIBRARIES", "source_hash", "library_versions", "provenan
 #: The project's packages whose ``*.py`` files make up the source hash.
 PACKAGES = ("uuv_envs", "tuners", "benchmarks")
 #: Distribution names whose versions each record carries (None when not installed).
-LIBRARIES = ("numpy", "scipy", "scikit-learn", "optuna", "cmaes", "nevergrad", "torch", "gymnasium", "numba")
+LIBRARIES = _tp.LIBRARIES
 
 _ROOT = Path(__file__).resolve().parents[1]
 

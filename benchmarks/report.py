@@ -25,9 +25,9 @@ from benchmarks.provenance import is_stale, provenance
 from benchmarks.runs import Run, load_runs, plans_of
 from benchmarks.stats import N_BOOT
 from benchmarks.store import RecordStore
-from uuv_envs.fileio import atomic_path, atomic_write_json, atomic_write_text
 from tuners.paper import SIMULINK_S_PER_EVAL, SIMULTANEOUS, STAGED
 from tuners.results import ClosingEvaluation
+from uuv_envs.fileio import atomic_path, atomic_write_json, atomic_write_text
 
 __all__ = ["build_report", "CSV_FILES", "model_based_closing", "load_robustness", "robustness_command",
            "ROBUSTNESS_FOLDER", "MODEL_BASED_FILE"]

@@ -1,6 +1,6 @@
 """The built-in plans, by name (:data:`PLANS`), and :func:`get_plan` (a name or a TOML path).
 
-* ``paper-staged`` and ``paper-simultaneous``: exactly as the paper ran them (SPEC 5.5): the
+* ``paper-staged`` and ``paper-simultaneous``: exactly as the paper ran them (docs/model.md section 5.5): the
   roll, pitch and yaw steps at 200 evaluations each with every other gain at zero, then the x, y
   and z steps at 100 each with the tuned attitude gains and the other position loops at zero;
   and all 18 gains on the square path, 1000 evaluations.
@@ -184,7 +184,7 @@ def paper_staged_robust(
     aggregate : str
         ``"mean"``, ``"worst"`` or ``"cvar:<level>"`` (default the mean of the worst 10 %).
     thresholds : bool
-        Keep the paper's stop thresholds (SPEC 4.4), now on the aggregate cost (harder to reach
+        Keep the paper's stop thresholds (docs/model.md section 4.4), now on the aggregate cost (harder to reach
         than the nominal cost); False runs every stage to its budget.
     """
     kw = _scenario_kwargs(scenarios, n, seed, aggregate, "paper_staged_robust")

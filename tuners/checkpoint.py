@@ -21,9 +21,9 @@ from typing import Any
 
 import numpy as np
 
-from uuv_envs.fileio import atomic_write_json
 from tuners.names import safe_file_name
 from tuners.results import SCHEMA_VERSION, StageResult
+from uuv_envs.fileio import atomic_write_json
 
 __all__ = ["short_hash", "run_folder_name", "stage_fingerprint", "StageStore"]
 

@@ -333,9 +333,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             signal.signal(signal.SIGINT, previous_int)
 
     from tuners.figures import save_run_figures
+    from tuners.provenance import run_provenance
 
     try:
-        path = result.save(run_dir / "result.json")
+        path = result.save(run_dir / "result.json", provenance=run_provenance())
         figures = save_run_figures(result, run_dir)
     except OSError as exc:  # a full disk, say: every file is written atomically, so nothing half-written remains
         parser.exit(2, f"uuv-tune: error: cannot write {exc.filename or run_dir}: {exc.strerror or exc}. The "

@@ -8,8 +8,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from uuv_envs.fileio import atomic_path
 from tuners.results import PlanResult
+from uuv_envs.fileio import atomic_path
 
 __all__ = ["plot_best_so_far", "save_run_figures"]
 

@@ -5,7 +5,7 @@ stage's initial points); :func:`drive` maps their unit-cube points to gains, has
 environment evaluate them (the environment is the cost function:
 :meth:`uuv_envs.envs.GainTuningEnv.evaluate`, one batched kernel call per batch), keeps the
 simulation time and the optimiser time apart, records every evaluation and stops exactly at
-the budget or as soon as the best cost is strictly below the stage's threshold (SPEC 4.4).
+the budget or as soon as the best cost is strictly below the stage's threshold (docs/model.md section 4.4).
 :func:`run_stage` is that loop for one backend; :mod:`tuners.multi_objective` drives it with a
 cost vector.
 """

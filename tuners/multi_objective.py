@@ -27,16 +27,16 @@ import platform
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from uuv_envs.fileio import atomic_path, atomic_write_json, json_number
 from tuners.loop import StageContext, Tally, drive, stage_seed
 from tuners.plan_model import Stage
+from tuners.provenance import library_versions, machine
 from uuv_envs.episode import EpisodeBatch
+from uuv_envs.fileio import atomic_path, atomic_write_json, json_number
 from uuv_envs.objectives import as_objective
 from uuv_envs.validation import check_choice, check_int
 
@@ -336,13 +336,7 @@ def save_front_figure(result: MultiObjectiveResult, path: str | Path) -> Path:
 
 def _versions() -> dict[str, str | None]:
     """Versions of the project, Python and the libraries a front depends on (None when not installed)."""
-    out: dict[str, str | None] = {"python": platform.python_version()}
-    for name in ("uuv-tune", "numpy", "optuna", "numba", "gymnasium"):
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:  # pragma: no cover - a checkout never installed
-            out[name] = None
-    return out
+    return {"python": platform.python_version(), **library_versions(("uuv-tune", "numpy", "optuna", "numba", "gymnasium"))}
 
 
 def _point(result: MultiObjectiveResult, i: int) -> dict[str, Any]:
@@ -382,6 +376,7 @@ def save_front(result: MultiObjectiveResult, folder: str | Path, *, extra: Mappi
     payload = {
         "schema_version": 1,
         "versions": _versions(),
+        "machine": machine(),
         "stage": result.stage,
         "env_id": result.env_id,
         "sampler": result.sampler,

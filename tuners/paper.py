@@ -1,4 +1,4 @@
-"""The paper's protocol constants and reported figures, in one place (SPEC 4.4, 6.1, 6.2, 6.4).
+"""The paper's protocol constants and reported figures, in one place (docs/model.md sections 4.4, 6.1, 6.2 and 6.4).
 
 Everything that compares with Ares-Milian et al. (ECC 2025) or with the recorded MATLAB runs
 imports its numbers from here, so that each appears once.
@@ -21,13 +21,13 @@ __all__ = [
 STAGED = "paper-staged"
 SIMULTANEOUS = "paper-simultaneous"
 
-#: SPEC 4.4: cost thresholds of the step stages (IAE, m s or deg s), per DOF.
+#: docs/model.md section 4.4: cost thresholds of the step stages (IAE, m s or deg s), per DOF.
 STEP_THRESHOLDS = MappingProxyType({"x": 3.82, "y": 3.71, "z": 3.31, "roll": 2.14, "pitch": 2.67, "yaw": 2.54})
 
-#: SPEC 4.4: eTxIAE threshold of the simultaneous (square-path) stage.
+#: docs/model.md section 4.4: eTxIAE threshold of the simultaneous (square-path) stage.
 PATH_THRESHOLD = 6e21
 
-#: The paper's own results (SPEC 6.1, 6.2, 6.4): mean (sample std) over its four runs per plan;
+#: The paper's own results (docs/model.md sections 6.1, 6.2 and 6.4): mean (sample std) over its four runs per plan;
 #: ``etxiae`` and ``completion_s`` are the closing square evaluation of the tuned gains.
 REPORTED = MappingProxyType(
     {
@@ -41,10 +41,10 @@ REPORTED = MappingProxyType(
     }
 )
 
-#: Wall time of one evaluation of the original Simulink model, s (SPEC 6): step and square.
+#: Wall time of one evaluation of the original Simulink model, s (docs/model.md section 6): step and square.
 SIMULINK_S_PER_EVAL = MappingProxyType({"step": 49.0, "square": 230.0})
 
-#: Threshold hits of the recorded MATLAB bayesopt runs that the paper reports (SPEC 6.1, 6.2):
+#: Threshold hits of the recorded MATLAB bayesopt runs that the paper reports (docs/model.md sections 6.1 and 6.2):
 #: (runs that reached the threshold, runs) for the attitude stages, the position stages and
 #: the square path (the four ``_STP_6e21_Imax1000_<run>`` runs); the relaxed ``_Rlx`` reruns excluded.
 MATLAB_HITS = MappingProxyType({"attitude": (6, 12), "position": (4, 12), "square": (1, 4)})

@@ -86,7 +86,7 @@ class Stage:
     max_evaluations : int
         Evaluation budget (>= 1).
     cost_threshold : float or None
-        Stop as soon as the best cost is strictly below this (SPEC 4.4); None never stops early.
+        Stop as soon as the best cost is strictly below this (docs/model.md section 4.4); None never stops early.
     initial_points : tuple of gain rows, or "around"
         Gains evaluated first, before the optimiser proposes anything, and reported to it by
         ``observe``; counted in the budget, so at most ``max_evaluations`` of them (more is an

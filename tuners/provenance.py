@@ -20,7 +20,10 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-__all__ = ["library_versions", "cpu_model", "blas_info", "machine"]
+__all__ = ["LIBRARIES", "library_versions", "cpu_model", "blas_info", "machine", "run_provenance"]
+
+#: Distribution names whose versions every record carries (None when not installed).
+LIBRARIES = ("numpy", "scipy", "scikit-learn", "optuna", "cmaes", "nevergrad", "torch", "gymnasium", "numba")
 
 #: threadpoolctl fields kept per loaded BLAS / OpenMP library.
 POOL_FIELDS = ("user_api", "internal_api", "prefix", "version", "architecture", "threading_layer", "num_threads")
@@ -83,4 +86,13 @@ def machine() -> dict[str, Any]:
         "cpu_count": os.cpu_count(),
         "openblas_coretype": os.environ.get("OPENBLAS_CORETYPE"),
         "blas": blas_info(),
+    }
+
+
+def run_provenance() -> dict[str, Any]:
+    """``{"version", "libraries", "machine"}``: what a ``uuv-tune`` result was made with."""
+    return {
+        "version": library_versions(("uuv-tune",))["uuv-tune"],
+        "libraries": library_versions(LIBRARIES),
+        "machine": machine(),
     }

@@ -306,9 +306,17 @@ class PlanResult:
             ),
         )
 
-    def save(self, path: str | Path) -> Path:
-        """Write the JSON record atomically (temporary file, then rename)."""
-        return atomic_write_json(path, self.to_dict(), indent=1)
+    def save(self, path: str | Path, *, provenance: dict[str, Any] | None = None) -> Path:
+        """Write the JSON record atomically (temporary file, then rename).
+
+        ``provenance`` (the code, library versions, CPU and BLAS kernel that made the result, see
+        :func:`tuners.provenance.run_provenance`) is stored beside the result under ``"provenance"``;
+        :meth:`load` does not need it.
+        """
+        data = self.to_dict()
+        if provenance is not None:
+            data["provenance"] = provenance
+        return atomic_write_json(path, data, indent=1)
 
     @classmethod
     def load(cls, path: str | Path) -> PlanResult:

@@ -1,6 +1,6 @@
 """``uuv-envs``: evaluate a gain set on every environment and print a table of costs.
 
-By default the paper's manual gains (SPEC 5.2) are evaluated on each registered environment
+By default the paper's manual gains (docs/model.md section 5.2) are evaluated on each registered environment
 in its paper context (the loops an environment does not tune come from its ``base_gains``
 default) and one PNG figure per environment is written.
 """

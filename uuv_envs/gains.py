@@ -1,4 +1,4 @@
-"""The 18-gain layout of the six PID loops, the paper's search box and its manual gains (SPEC 5).
+"""The 18-gain layout of the six PID loops, the paper's search box and its manual gains (docs/model.md section 5).
 
 Order: x, y, z, roll, pitch, yaw, each ``[kp, ki, kd]``. Position loops act on the NED position
 error in m (kp in N/m, ki in N/(m s), kd in N s/m); attitude loops act on the XYZ-angle error in
@@ -30,7 +30,7 @@ TERMS: tuple[str, ...] = ("kp", "ki", "kd")
 GAIN_LABELS: tuple[str, ...] = tuple(f"{t}_{d}" for d in DOFS for t in TERMS)
 N_GAINS = 18
 
-#: Search box of SPEC 5.1, shape (18, 2): [low, high] per gain.
+#: Search box of docs/model.md section 5.1, shape (18, 2): [low, high] per gain.
 SEARCH_BOX: np.ndarray = np.array(
     [
         [150.0, 250.0], [0.0, 10.0], [75.0, 150.0],  # x
@@ -43,7 +43,7 @@ SEARCH_BOX: np.ndarray = np.array(
 )  # fmt: skip
 SEARCH_BOX.setflags(write=False)
 
-#: Manual ("fine-tuned nominal") gains of SPEC 5.2, shape (18,).
+#: Manual ("fine-tuned nominal") gains of docs/model.md section 5.2, shape (18,).
 MANUAL_GAINS: np.ndarray = np.array(
     [200, 8, 115, 200, 8, 115, 150, 0, 100, 0.05, 0.5, 0.1, 0.05, 0.5, 0.1, 0.04, 0, 0.18], dtype=float
 )

@@ -1,4 +1,4 @@
-"""VITA-1 vehicle, thruster and plant-configuration parameters (SPEC sections 1, 2.4 and 7).
+"""VITA-1 vehicle, thruster and plant-configuration parameters (docs/model.md sections 1, 2.4 and 7).
 
 Frames and units, stated once for the whole package:
 
@@ -6,11 +6,11 @@ Frames and units, stated once for the whole package:
 * body frame: x forward, y starboard, z down (Fossen);
 * attitude: unit quaternion ``q = [q0, q1, q2, q3]``, scalar first, body to NED;
 * roll, pitch and yaw are the XYZ-sequence rotation angles (MATLAB ``quat2angle(q, 'XYZ')``)
-  and the controllers, references and costs use them in **degrees** (SPEC 2.6);
+  and the controllers, references and costs use them in **degrees** (docs/model.md section 2.6);
 * forces in N, moments in N m, thrusts in N, times in s.
 
 Every field of :class:`PlantConfig` that encodes a quirk of the original Simulink model
-(SPEC section 7) defaults to the behaviour that produced the recorded costs. The corrected
+(docs/model.md section 7) defaults to the behaviour that produced the recorded costs. The corrected
 ("sound") variant is :meth:`PlantConfig.sound`, or one :func:`dataclasses.replace` away.
 """
 
@@ -34,7 +34,7 @@ def _skew(a: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, kw_only=True)
 class VehicleParams:
-    """Rigid-body, hydrostatic and hydrodynamic parameters of VITA-1 (SPEC 1.1).
+    """Rigid-body, hydrostatic and hydrodynamic parameters of VITA-1 (docs/model.md section 1.1).
 
     Parameters
     ----------
@@ -89,7 +89,7 @@ class VehicleParams:
 
     @property
     def buoyancy_n(self) -> float:
-        """Buoyancy parameter B = -rho g V, N (stored negative: upward along NED z, SPEC 1.1)."""
+        """Buoyancy parameter B = -rho g V, N (stored negative: upward along NED z, docs/model.md section 1.1)."""
         return -self.volume_m3 * self.gravity_mps2 * self.water_density_kgpm3
 
     @property
@@ -115,7 +115,7 @@ class VehicleParams:
         return self.m_rb + self.m_a
 
 
-# Thruster layout of SPEC 1.2, already converted to body NED axes.
+# Thruster layout of docs/model.md section 1.2, already converted to body NED axes.
 _POSITIONS_M = (
     (0.12766, 0.12059, -0.02496),
     (0.12766, -0.12059, -0.02496),
@@ -140,7 +140,7 @@ _ORIENTATIONS_DEG = (
 
 @dataclass(frozen=True, kw_only=True)
 class ThrusterParams:
-    """The eight thrusters of VITA-1 and their allocation (SPEC 1.2).
+    """The eight thrusters of VITA-1 and their allocation (docs/model.md section 1.2).
 
     Parameters
     ----------
@@ -221,7 +221,7 @@ Fidelity = Literal["original", "exact"]
 class PlantConfig:
     """The whole plant: vehicle, thrusters, current, controller structure and the original's quirks.
 
-    The defaults reproduce the original ``ROV_Simulator.slx`` as it ran (SPEC sections 2 and 7).
+    The defaults reproduce the original ``ROV_Simulator.slx`` as it ran (docs/model.md sections 2 and 7).
     ``PlantConfig.sound()`` gives the corrected variant; each field can also be changed alone
     with :func:`dataclasses.replace`.
 
@@ -232,29 +232,29 @@ class PlantConfig:
     thrusters : ThrusterParams
         Thruster layout, limits and lag.
     current_mps : tuple of 3 floats
-        Water-current velocity, m/s. The original has 0.7 m/s along body x (SPEC 7.1).
+        Water-current velocity, m/s. The original has 0.7 m/s along body x (docs/model.md section 7.1).
     current_frame : {"body", "ned"}
         ``"body"`` (original): the current vector is fixed in body axes and turns with the vehicle.
         ``"ned"``: it is fixed in the world and rotated into body axes with R(q)^T.
     current_derivative : {"original", "exact"}
         ``"original"``: the term M_A [S~ nu_c; 0] of the Simulink code, where S~ has the heave
-        velocity w in place of the roll rate p and the opposite sign (SPEC 7.2; it vanishes for a
+        velocity w in place of the roll rate p and the opposite sign (docs/model.md section 7.2; it vanishes for a
         current along body x only in its w and p parts). ``"exact"``: the true time derivative of
         the body-axes current (0 for a body-fixed current, -w x nu_c for a world-fixed one).
     restoring_rotation : {"original", "exact"}
         ``"original"``: the hydrostatic vectors are rotated with the scalar factor (q0 - |qv|)
-        instead of (q0^2 - |qv|^2) (SPEC 7.3; force error below 0.02 N). ``"exact"``: correct rotation.
+        instead of (q0^2 - |qv|^2) (docs/model.md section 7.3; force error below 0.02 N). ``"exact"``: correct rotation.
     derivative_filter_rate : float
-        PID derivative-filter coefficient N, a rate in 1/s (the filter pole; SPEC 2.3).
+        PID derivative-filter coefficient N, a rate in 1/s (the filter pole; docs/model.md section 2.3).
     derivative_on : {"error", "measurement"}
-        The original differentiates the error, so set-point steps kick (SPEC 7.7).
+        The original differentiates the error, so set-point steps kick (docs/model.md section 7.7).
     integrator_limit : float
         Clamp on each PID integrator state (conditional integration); ``inf`` (original) means
         no anti-windup. Units: m s for position loops, deg s for attitude loops.
     angle_sequence : {"xyz", "zyx"}
         Rotation sequence of the measured roll, pitch and yaw: the original's XYZ-sequence angles
-        (MATLAB ``quat2angle(q, 'XYZ')``, SPEC 7.6) or the usual ZYX Euler angles. They agree to
-        first order. Attitude loops always act in degrees (SPEC 7.5); a loop in radians is the same
+        (MATLAB ``quat2angle(q, 'XYZ')``, docs/model.md section 7.6) or the usual ZYX Euler angles. They agree to
+        first order. Attitude loops always act in degrees (docs/model.md section 7.5); a loop in radians is the same
         loop with its gains scaled by 180/pi, so no unit option is needed.
     control_period_s : float
         Period of the zero-order hold between controller and thrusters (400 Hz), s.

@@ -1,4 +1,4 @@
-"""Figures of an episode's trail, drawn as the paper's figures are (SPEC section 8).
+"""Figures of an episode's trail, drawn as the paper's figures are (docs/model.md section 8).
 
 Position and attitude against their references with the waypoint switches marked, and for
 the square task the XY path over the diamond. Uses matplotlib's object API (no pyplot state),

@@ -1,4 +1,4 @@
-"""The two tracking tasks of the benchmark: a single-DOF step and the square (diamond) path (SPEC 3)."""
+"""The two tracking tasks of the benchmark: a single-DOF step and the square (diamond) path (docs/model.md section 3)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ __all__ = ["StepTask", "SquareTask", "Task", "PAPER_WAYPOINTS", "STEP_AMPLITUDES
 #: Step amplitudes of ``get_target_vector``: 3 m for x, y, z and 5 deg for roll, pitch, yaw.
 STEP_AMPLITUDES: dict[str, float] = {"x": 3.0, "y": 3.0, "z": 3.0, "roll": 5.0, "pitch": 5.0, "yaw": 5.0}
 
-#: The eight waypoints of SPEC 3.2 as rows [x, y, z (m), roll, pitch, yaw (deg)].
+#: The eight waypoints of docs/model.md section 3.2 as rows [x, y, z (m), roll, pitch, yaw (deg)].
 PAPER_WAYPOINTS: tuple[tuple[float, ...], ...] = (
     (1.5, 1.5, 0.0, 0.0, 0.0, 0.0),
     (3.0, 3.0, 0.0, 0.0, 0.0, 0.0),
@@ -29,7 +29,7 @@ PAPER_WAYPOINTS: tuple[tuple[float, ...], ...] = (
 
 @dataclass(frozen=True, kw_only=True)
 class StepTask:
-    """Step tracking of one DOF from rest (SPEC 3.1); the cost is the IAE of that DOF (SPEC 4.1).
+    """Step tracking of one DOF from rest; the cost is the IAE of that DOF (docs/model.md sections 3.1 and 4.1).
 
     Parameters
     ----------
@@ -38,7 +38,7 @@ class StepTask:
     amplitude : float or None
         Step size in m (x, y, z) or deg (roll, pitch, yaw); None gives the paper's 3 m / 5 deg.
     t_step_s : float
-        Step time, s. The sample at exactly ``t_step_s`` still carries the old reference (SPEC 2.5).
+        Step time, s. The sample at exactly ``t_step_s`` still carries the old reference (docs/model.md section 2.5).
     duration_s : float
         Episode length, s; greater than ``t_step_s`` (and, when simulated, by at least one control
         period).
@@ -75,14 +75,14 @@ class StepTask:
 
 @dataclass(frozen=True, kw_only=True)
 class SquareTask:
-    """Waypoint tracking of the diamond of SPEC 3.2, costed by eTxIAE (SPEC 4.2).
+    """Waypoint tracking of the diamond of docs/model.md section 3.2, costed by eTxIAE (docs/model.md section 4.2).
 
     Parameters
     ----------
     waypoints : tuple of rows [x, y, z, roll, pitch, yaw]
         Waypoints in m and deg, visited in order; the vehicle starts at the origin.
     switch_radius : float
-        The reference advances when the weighted 6-D distance (m and deg mixed, SPEC 7.4) is
+        The reference advances when the weighted 6-D distance (m and deg mixed, docs/model.md section 7.4) is
         <= this, except at the last waypoint.
     final_radius : float
         The episode completes when the distance to the last waypoint is <= this.

@@ -32,8 +32,8 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from uuv_envs.fileio import atomic_write_json
 from uuv_envs import SEARCH_BOX, SquareTask, StepTask, simulate_batch
+from uuv_envs.fileio import atomic_write_json
 
 #: The roll loop's slots in the 18 gains (x, y, z, roll, pitch, yaw; kp, ki, kd each).
 _ROLL = slice(9, 12)

@@ -27,10 +27,10 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from uuv_envs.fileio import atomic_write_json
 from tuners.paper import SIMULINK_S_PER_EVAL as SIMULINK_S
 from uuv_envs import SEARCH_BOX, SquareTask, StepTask, search_box, simulate, simulate_batch
 from uuv_envs.envs import default_base_gains
+from uuv_envs.fileio import atomic_write_json
 from uuv_envs.gains import loop_slice
 
 

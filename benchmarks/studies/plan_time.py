@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 
 from tuners import run_plan
-from uuv_envs.fileio import atomic_write_json
 from tuners.optimizer import check_optimizer_name
 from tuners.paper import REPORTED
 from tuners.plans import get_plan
+from uuv_envs.fileio import atomic_write_json
 
 
 def main(argv: list[str] | None = None) -> int:

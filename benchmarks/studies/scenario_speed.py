@@ -30,9 +30,9 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from uuv_envs.fileio import atomic_write_json
 from uuv_envs import MANUAL_GAINS, StepTask
 from uuv_envs.envs import default_base_gains
+from uuv_envs.fileio import atomic_write_json
 from uuv_envs.gains import loop_slice
 from uuv_envs.scenarios import ScenarioEvaluator
 from uuv_envs.simulation import problem, run_problem, run_problem_batch

@@ -59,11 +59,11 @@ from scipy.stats import spearmanr
 
 from benchmarks.provenance import provenance
 from benchmarks.stats import wilson_interval
-from uuv_envs.fileio import atomic_write_json
 from tuners.paper import PATH_THRESHOLD
 from tuners.plans import get_plan
 from tuners.space import SearchSpace
 from uuv_envs import SEARCH_BOX, simulate_batch
+from uuv_envs.fileio import atomic_write_json
 from uuv_envs.gains import GAIN_LABELS
 
 #: The paper's 18-D box; the draws and probes work in its unit cube.

@@ -98,7 +98,7 @@ def test_quick_grid_local_pool_report_tables(quick_pool):
     tuned = [r for r in perf if r["optimizer"] != "-" and r["gains"] != "designed"]
     assert sorted((r["optimizer"], r["gains"]) for r in tuned) == sorted((o, gains[p]) for o, p in pairs)
     assert all(r["runs"] == "2" for r in tuned)
-    assert [r["optimizer"] for r in perf if r["gains"] == "designed"] == ["model-based"]  # issue 8 item 4
+    assert [r["optimizer"] for r in perf if r["gains"] == "designed"] == ["model-based"]
 
     runs = read_csv(root / "runs.csv")
     assert sorted(r["key"] for r in runs) == sorted(s.key for s in quick_pool["specs"])
@@ -266,7 +266,7 @@ def test_failed_run_succeeds_on_retry(tmp_path, monkeypatch, capsys):
 
 
 def test_every_run_failing_exits_1_and_says_where_the_tracebacks_are(tmp_path, capsys):
-    """Issue 10 item 11: a grid whose every run fails must not exit 0."""
+    """A grid whose every run fails must not exit 0."""
     root = tmp_path / "out"
     args = quick_args(root, "--workers", "1", optimizers=[FAILING], plans=["paper-simultaneous"])
     assert main(args) == 1

@@ -27,7 +27,7 @@ class _Parser(argparse.ArgumentParser):
 
 def test_groups_expand_without_duplicates():
     assert DEFAULT_OPTIMIZERS == ("gp-bo", "bo", "tpe", "cmaes", "random", "nevergrad:OnePlusOne",
-                                  "nevergrad:TwoPointsDE", "rl")  # issue 7, item 5
+                                  "nevergrad:TwoPointsDE", "rl")
     assert expand_optimizers(["default"]) == list(DEFAULT_OPTIMIZERS)
     assert expand_optimizers(["random", "default"])[0] == "random"
     assert expand_optimizers(["random", "default"]).count("random") == 1

@@ -121,7 +121,7 @@ def test_sigkill_then_rerun_keeps_finished_records(tmp_path, quick_pool):
 
 @pytest.mark.parametrize("how", ["SIGINT to the process group (Ctrl-C)", "SIGTERM to uuv-bench"])
 def test_interrupt_stops_cleanly_with_counts_and_the_resume_command(tmp_path, how):
-    """Issue 10 item 13: no traceback, exit 130, how many runs are finished and remain, the command to resume."""
+    """No traceback, exit 130, how many runs are finished and remain, the command to resume."""
     root = tmp_path / "out"
     argv = quick_args(root, "--seeds", "3", "--workers", "2", optimizers=["random"])
     cmd = [sys.executable, "-m", "benchmarks", *argv]

@@ -1,4 +1,4 @@
-"""Damaged records (issue 10 item 12): named, moved into records/damaged/ (never deleted), rerun."""
+"""Damaged records: named, moved into records/damaged/ (never deleted), rerun."""
 
 from __future__ import annotations
 

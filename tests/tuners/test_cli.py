@@ -43,7 +43,7 @@ def _check_run_dir(run_dir: Path) -> PlanResult:
     return PlanResult.load(run_dir / "result.json")
 
 
-#: The manual gains finish the square in 158.9 s in the paper (SPEC 6.4); 0.5 s (0.3 %) allows
+#: The manual gains finish the square in 158.9 s in the paper (docs/model.md section 6.4); 0.5 s (0.3 %) allows
 #: for the paper's one-decimal rounding and our integrator against Simulink's (the same
 #: tolerance as tests/tuners/test_runner.py::test_closing_evaluation_of_tuned_and_manual_gains).
 MANUAL_COMPLETION_TOLERANCE_S = 0.5
@@ -367,7 +367,7 @@ def test_sigterm_before_any_stage_finishes_ends_cleanly_and_leaves_no_folder(tmp
 
 
 def test_analyze_and_propose_are_subcommands_of_uuv_tune(tmp_path):
-    """Issue 8: ``uuv-tune analyze`` and ``uuv-tune propose`` reach the analysis entry points."""
+    """``uuv-tune analyze`` and ``uuv-tune propose`` reach the analysis entry points."""
     from tuners.cli import main
     from tuners.plans import load_plan
     from uuv_envs.gains import DOFS

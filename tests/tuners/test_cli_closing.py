@@ -1,4 +1,4 @@
-"""``uuv-tune --closing-scenarios`` (the closing over held-out scenarios) and ``uuv-tune mo`` (issue 9)."""
+"""``uuv-tune --closing-scenarios`` (the closing over held-out scenarios) and ``uuv-tune mo``."""
 
 from __future__ import annotations
 
@@ -59,7 +59,7 @@ def test_the_nominal_set_gives_the_nominal_closing_and_the_papers_manual_time(tm
     # two routes to the same flight: the nominal scenario batch and the plain closing episode
     assert tuned.completion_rate == float(res.closing_of("tuned").completed)
     assert tuned.gains == res.final_gains and manual.gains == tuple(float(v) for v in MANUAL_GAINS)
-    # the paper's manual gains finish the square in 158.9 s (SPEC 6.4); 0.5 s as in test_cli.py
+    # the paper's manual gains finish the square in 158.9 s (docs/model.md section 6.4); 0.5 s as in test_cli.py
     assert manual.completion_rate == 1.0 and manual.n_crashed == 0
     assert manual.median_completion_s == pytest.approx(REPORTED["manual"]["completion_s"], abs=0.5)
     assert manual.worst_completion_s == manual.median_completion_s == manual.slowest_completed_s
@@ -196,7 +196,7 @@ def test_mo_subcommand_writes_a_non_dominated_front_with_its_knee(tmp_path, caps
     assert data["versions"]["optuna"] and data["versions"]["numpy"] and "uuv-tune" in data["versions"]
     full = data["knee"]["full_gains"]
     assert len(full) == 18 and full[15:18] == data["knee"]["gains"]
-    assert full[:15] == [0.0] * 15  # the yaw stage: every other gain at zero (SPEC 5.5)
+    assert full[:15] == [0.0] * 15  # the yaw stage: every other gain at zero (docs/model.md section 5.5)
     assert [p["index"] for p in data["front"]] == on_front
     # the knee's objective values are what its gains give on the stage's task
     import gymnasium as gym

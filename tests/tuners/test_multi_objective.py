@@ -1,4 +1,4 @@
-"""Multi-objective stages: the Pareto front, the knee and the figure (issue 9)."""
+"""Multi-objective stages: the Pareto front, the knee and the figure."""
 
 from __future__ import annotations
 

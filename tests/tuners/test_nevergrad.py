@@ -283,11 +283,11 @@ def test_member_contract(reports, member):
 
 
 #: Members that, measured, do not beat uniform random search on a problem (documented, not
-#: hidden): dimension -> member -> why. Their test asserts that they still do not, so that a
-#: change in either direction is noticed.
+#: hidden): dimension -> member -> why. They are left out of the improvement test; an
+#: ``upstream`` test notices when nevergrad changes them.
 NOT_BETTER_THAN_RANDOM: dict[int, dict[str, str]] = {
     3: {
-        "PSO": "nevergrad's PSO: -0.11 decades in 3-D at budget 100 (+0.08 in 18-D at 150); kept because issue 7 names it",
+        "PSO": "nevergrad's PSO: -0.11 decades in 3-D at budget 100 (+0.08 in 18-D at 150); kept as a classic of the field",
         "RandomSearch": (
             "nevergrad's RandomSearch is not uniform: it samples a bell around the centre of the box (a normal of std "
             "about 0.165 mapped into it); -0.26 decades in 3-D, +0.26 in 18-D, where the centre is close to the optimum"
@@ -309,11 +309,21 @@ def test_member_improves_on_random_search(reports, member, d, budget):
     rand = _log_bests([random_best(d, budget, s) for s in SEEDS])
     known = NOT_BETTER_THAN_RANDOM.get(d, {}).get(member)
     if known is not None:
-        assert ours >= rand, f"{member} now beats random search in {d}-D: remove it from NOT_BETTER_THAN_RANDOM"
-        return
+        pytest.skip(f"documented as no better than random search in {d}-D: {known}")
     assert ours < rand, (member, d, ours, rand)
 
 
+@pytest.mark.upstream
+@pytest.mark.parametrize(("d", "member"), [(d, m) for d, ms in NOT_BETTER_THAN_RANDOM.items() for m in ms])
+def test_members_documented_as_no_better_than_random_search_still_are(reports, d, member):
+    """Nevergrad's behaviour, not ours: when it fails, nevergrad improved; update NOT_BETTER_THAN_RANDOM."""
+    budget = dict(PROBLEMS)[d]
+    ours = _log_bests(_report(reports, member)["best"][str(d)])
+    rand = _log_bests([random_best(d, budget, s) for s in SEEDS])
+    assert ours >= rand, f"{member} now beats random search in {d}-D: remove it from NOT_BETTER_THAN_RANDOM"
+
+
+@pytest.mark.upstream
 def test_ngopt_still_breaks_as_recorded():
     """NGOpt (3-D, budget 300, one worker) raises the meta-model TypeError and leaves a thread behind.
 

@@ -114,7 +114,7 @@ def test_check_options_builds_no_environment_and_no_model(monkeypatch):
 
 
 def test_optimizer_module_does_not_import_the_loop_or_the_plans():
-    """No import cycle: tuners/optimizer.py imports no tuners module at run time (issue 10 item 18)."""
+    """No import cycle: tuners/optimizer.py imports no tuners module at run time."""
     import ast
     import inspect
 

@@ -127,6 +127,7 @@ def test_space_filling_members_match_random_search(member):
     assert 0.5 < ratio < 1.6, (bests, ratio)
 
 
+@pytest.mark.upstream
 def test_members_are_the_continuous_samplers_of_optuna():
     """Every public sampler class of optuna.samplers is either offered or excluded with a reason."""
     import inspect

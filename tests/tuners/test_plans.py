@@ -30,7 +30,7 @@ def test_builtin_plan_names():
         "proposed",
     )
     assert set(tuners.PLANS) == set(plan_names())
-    # the robust plans are the paper's stages on scenario sets (issue 9)
+    # the robust plans are the paper's stages on scenario sets
     robust, paper = tuners.PLANS["paper-staged-robust"], tuners.PLANS["paper-staged"]
     assert [s.name for s in robust.stages] == [s.name for s in paper.stages]
     assert all("scenarios" in s.env_kwargs for s in robust.stages)

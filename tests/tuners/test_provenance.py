@@ -49,3 +49,18 @@ def test_benchmark_records_carry_the_machine_beside_the_libraries():
     prov = provenance()
     assert prov["libraries"]["numpy"] and prov["machine"]["cpu"]
     assert any(p["architecture"] for p in prov["machine"]["blas"])
+
+
+def test_a_uuv_tune_result_records_what_made_it(tmp_path):
+    from tuners.cli import main
+    from tuners.results import PlanResult
+
+    plan = tmp_path / "p.toml"
+    plan.write_text('name = "p"\n[[stages]]\nname = "yaw"\nenv = "UUVStep-yaw"\nenv_kwargs = { duration_s = 5.0 }\n'
+                    "max_evaluations = 3\n")
+    assert main(["--plan", str(plan), "--optimizer", "random", "--out", str(tmp_path / "o"), "--no-progress",
+                 "--closing-cap", "20"]) == 0
+    (path,) = (tmp_path / "o").glob("*/result.json")
+    data = json.loads(path.read_text())
+    assert data["provenance"]["machine"]["cpu"] and data["provenance"]["libraries"]["numpy"]
+    assert PlanResult.load(path).plan == "p"  # the reader does not need it

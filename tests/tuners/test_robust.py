@@ -1,4 +1,4 @@
-"""Robust plans, stages tuned on the robust cost and the closing flight over held-out scenarios (issue 9)."""
+"""Robust plans, stages tuned on the robust cost and the closing flight over held-out scenarios."""
 
 from __future__ import annotations
 
@@ -71,7 +71,7 @@ def test_a_stage_with_scenarios_is_tuned_on_the_robust_cost():
     a = run_stage(nominal, "random", seed=0)
     task = StepTask(dof="yaw", duration_s=5.0)
 
-    def full(g):  # the yaw stage's context: every other gain at zero (SPEC 5.5)
+    def full(g):  # the yaw stage's context: every other gain at zero (docs/model.md section 5.5)
         out = np.zeros(18)
         out[15:18] = g
         return out
@@ -82,7 +82,7 @@ def test_a_stage_with_scenarios_is_tuned_on_the_robust_cost():
 def test_closing_over_the_nominal_set_is_the_papers_manual_closing():
     c = closing_over_scenarios(MANUAL_GAINS, "nominal", n=2, label="manual")
     assert c.completion_rate == 1.0 and c.n_crashed == 0
-    # the paper's manual gains finish the square in 158.9 s (SPEC 6.4)
+    # the paper's manual gains finish the square in 158.9 s (docs/model.md section 6.4)
     assert c.median_completion_s == pytest.approx(REPORTED["manual"]["completion_s"], abs=0.2)
     assert c.worst_completion_s == c.median_completion_s
 

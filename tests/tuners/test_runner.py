@@ -89,7 +89,7 @@ def test_closing_evaluation_of_tuned_and_manual_gains(staged):
     assert tuned.cap_s == manual.cap_s == 300.0
     ep = simulate(np.asarray(staged.final_gains), SquareTask(max_duration_s=300.0))
     assert tuned.cost == pytest.approx(ep.cost, rel=1e-9) and tuned.completed == ep.completed
-    # SPEC: the manual gains finish the square at about 158.9 s (the paper's figure)
+    # the manual gains finish the square at about 158.9 s (the paper's figure)
     assert manual.completed and not manual.crashed
     assert manual.completion_time_s == pytest.approx(158.9, abs=0.5)
     assert manual.log_cost == pytest.approx(math.log(manual.cost))

@@ -75,6 +75,7 @@ def test_every_excluded_method_exists_in_scipy_and_needs_derivatives():
     assert not set(EXCLUDED) & set(MEMBERS)
 
 
+@pytest.mark.upstream
 @pytest.mark.parametrize("method", MEMBERS)
 def test_the_option_table_is_scipys_documented_options(method):
     """METHOD_OPTIONS is scipy's "Options" section for the method, minus the bounds (the unit cube)."""

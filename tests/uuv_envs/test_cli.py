@@ -10,7 +10,7 @@ import pytest
 from uuv_envs import ENV_IDS, MANUAL_GAINS
 from uuv_envs.cli import main
 
-SPEC_MANUAL_STEP_IAE = {"x": 5.2481, "y": 5.3761, "z": 3.3246, "roll": 4.4207, "pitch": 4.4659, "yaw": 4.6279}
+REFERENCE_MANUAL_STEP_IAE = {"x": 5.2481, "y": 5.3761, "z": 3.3246, "roll": 4.4207, "pitch": 4.4659, "yaw": 4.6279}
 
 
 @pytest.fixture
@@ -46,7 +46,7 @@ def test_default_run_writes_table_json_and_figures(tmp_path, capsys):
         if r["env"] == "UUVSquare":
             assert r["completed"] and abs(r["completion_time_s"] - 158.9) <= 0.3  # the 300 s closing cap
         else:
-            expected = SPEC_MANUAL_STEP_IAE[r["env"].split("-")[1]]
+            expected = REFERENCE_MANUAL_STEP_IAE[r["env"].split("-")[1]]
             assert abs(r["cost"] - expected) / expected <= 5e-4
             assert r["log_cost"] == pytest.approx(math.log(r["cost"]))
     pngs = sorted(p.name for p in tmp_path.glob("*.png"))

@@ -232,7 +232,7 @@ def test_direct_construction_without_spec():
 
 @pytest.mark.parametrize("env_id", ["UUVStep-yaw", "UUVSquare"])
 def test_step_before_reset_is_refused_by_the_unwrapped_and_the_vector_env(env_id):
-    """Issue 10 item 7: Gymnasium's order check is a wrapper; the envs themselves must refuse too."""
+    """Gymnasium's order check is a wrapper; the envs themselves must refuse too."""
     from gymnasium.error import ResetNeeded
 
     env = gym.make(env_id).unwrapped

@@ -1,4 +1,4 @@
-"""Fidelity against the original Simulink model: the 1,674 recorded evaluations and the SPEC figures.
+"""Fidelity against the original Simulink model: the 1,674 recorded evaluations and the figures of docs/model.md.
 
 All at the default integration step (one RK4 step per 2.5 ms control period) unless stated.
 
@@ -49,7 +49,7 @@ SQUARE_BEST_COMPLETION_TOL_S = 0.06  # measured 47.0902 s, 0.040 s off, margin 1
 # The manual gains on the square (300 s cap) against the paper's figures (tuners.paper.REPORTED).
 MANUAL_COMPLETION_TOL_S = 0.08  # measured 158.9516 s against 158.9, 0.052 s off, margin 1.5x
 MANUAL_DLOG = 0.026  # measured 2.3716e68 against 2.413e68, |d ln| 0.0173, margin 1.5x
-# The manual gains' step IAEs in their stage context against SPEC 6.6 (given to 4 decimals).
+# The manual gains' step IAEs in their stage context against docs/model.md section 6.6 (given to 4 decimals).
 MANUAL_STEP_RTOL = 9e-5  # measured max 5.93e-5 (roll; every DOF 2.1e-5 to 5.9e-5), margin 1.5x
 
 
@@ -213,17 +213,17 @@ def test_manual_gains_square_300s():
     print(f"\n[fidelity] manual gains, square 300 s: completed at {ep.completion_time_s:.4f} s, eTxIAE {ep.cost:.4e}")
 
 
-SPEC_MANUAL_STEP_IAE = {"x": 5.2481, "y": 5.3761, "z": 3.3246, "roll": 4.4207, "pitch": 4.4659, "yaw": 4.6279}
+REFERENCE_MANUAL_STEP_IAE = {"x": 5.2481, "y": 5.3761, "z": 3.3246, "roll": 4.4207, "pitch": 4.4659, "yaw": 4.6279}
 
 
 @pytest.mark.parametrize("dof", DOFS)
 def test_manual_gains_step_iae_in_stage_context(dof):
-    """The manual gains in each stage's paper context (the gym defaults) give the SPEC IAEs."""
+    """The manual gains in each stage's paper context (the gym defaults) give the IAEs of docs/model.md section 6.6."""
     env = gym.make(f"UUVStep-{dof}")
     env.reset(seed=0)
     sl = slice(3 * DOFS.index(dof), 3 * DOFS.index(dof) + 3)
     _, reward, terminated, truncated, info = env.step(MANUAL_GAINS[sl])
-    expected = SPEC_MANUAL_STEP_IAE[dof]
+    expected = REFERENCE_MANUAL_STEP_IAE[dof]
     assert terminated and not truncated and not info["crashed"]
     assert abs(info["cost"] - expected) / expected <= MANUAL_STEP_RTOL, info["cost"]
     assert reward == -info["cost"]

@@ -1,4 +1,4 @@
-"""The 18-gain layout, the paper's search box and manual gains (SPEC 5)."""
+"""The 18-gain layout, the paper's search box and manual gains (docs/model.md section 5)."""
 
 from __future__ import annotations
 

@@ -32,7 +32,7 @@ def test_ise_and_itae_of_an_unanswered_step_are_analytic(dof):
 
 
 def test_ise_and_itae_are_consistent_with_the_iae_of_a_real_response():
-    """Trapezoids over the 400 Hz trail (the integration grid at the default dt), SPEC 2.5's convention.
+    """Trapezoids over the 400 Hz trail (the integration grid at the default dt), docs/model.md section 2.5's convention.
 
     Each interval [t_k-1, t_k] uses the reference in effect over it (the trail's reference at
     t_k-1) at both ends, so the step at 1 s counts from the right of it only.

@@ -1,4 +1,4 @@
-"""Objective design: named and weighted objectives against analytic values (issue 9)."""
+"""Objective design: named and weighted objectives against analytic values."""
 
 from __future__ import annotations
 

@@ -169,7 +169,7 @@ def test_replacing_one_field_changes_the_results(name):
 
 
 def test_restoring_rotation_effect_is_small():
-    """SPEC 7.3: the original rotation error is below 0.02 N, so episodes barely change."""
+    """The original rotation error is below 0.02 N, so episodes barely change (docs/model.md section 7.3)."""
     g = MANUAL_GAINS
     task = StepTask(dof="roll")
     a = simulate(g, task).cost

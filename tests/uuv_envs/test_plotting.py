@@ -68,7 +68,7 @@ def test_save_trail(tmp_path, square_episode):
 
 
 def test_plotting_is_reachable_from_the_package_without_its_own_import():
-    """Issue 10 item 3: ``uuv_envs.plotting.save_trail`` needed ``import uuv_envs.plotting`` first."""
+    """``uuv_envs.plotting.save_trail`` needed ``import uuv_envs.plotting`` first."""
     import subprocess
     import sys
 

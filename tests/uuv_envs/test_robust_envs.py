@@ -1,4 +1,4 @@
-"""Environments with scenarios, robust aggregates and objectives (issue 9)."""
+"""Environments with scenarios, robust aggregates and objectives."""
 
 from __future__ import annotations
 

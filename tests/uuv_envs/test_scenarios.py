@@ -1,4 +1,4 @@
-"""Scenarios, scenario sets, aggregates and the batched evaluation over a set (issue 9)."""
+"""Scenarios, scenario sets, aggregates and the batched evaluation over a set."""
 
 from __future__ import annotations
 

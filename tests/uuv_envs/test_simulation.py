@@ -340,7 +340,7 @@ def test_trail_sampled_at_control_rate_for_any_dt():
 
 
 def test_a_vehicle_carried_by_the_current_is_not_a_runaway():
-    """Issue 10 item 6: position loops off, the 0.7 m/s current carries the vehicle 70 m in 100 s.
+    """Position loops off, the 0.7 m/s current carries the vehicle 70 m in 100 s.
 
     That is far beyond a 10 m runaway limit, but the runaway test allows the water's own drift
     (|current| t), so a vehicle that tracks its stepped DOF is not called crashed.
@@ -358,7 +358,7 @@ def test_a_vehicle_carried_by_the_current_is_not_a_runaway():
 
 
 def test_wall_time_takes_no_part_in_equality_or_info():
-    """Issue 10 item 16: timing is a measurement of the machine, kept out of equality and of info by default."""
+    """Timing is a measurement of the machine, kept out of equality and of info by default."""
     a = simulate(MANUAL_GAINS, StepTask(dof="x", duration_s=2.0))
     b = simulate(MANUAL_GAINS, StepTask(dof="x", duration_s=2.0))
     assert a.wall_time_s > 0 and b.wall_time_s > 0
@@ -370,7 +370,7 @@ def test_wall_time_takes_no_part_in_equality_or_info():
 # ------------------------------------------------------------------ durations, dt and bounded work
 @pytest.mark.parametrize("duration", [0.5, 1.0])
 def test_a_step_episode_must_last_beyond_its_step(duration):
-    """Issue 10 item 4: duration_s <= t_step_s scored every gain set 0.0; it must name duration_s."""
+    """Duration_s <= t_step_s scored every gain set 0.0; it must name duration_s."""
     with pytest.raises(ValueError, match="'duration_s' parameter of StepTask must be greater than t_step_s"):
         StepTask(dof="yaw", duration_s=duration)
     with pytest.raises(ValueError, match="'duration_s'"):
@@ -401,7 +401,7 @@ def gym_make_square(cap: float):
 
 @pytest.mark.parametrize("dt", [1e-9, 1e-8])
 def test_the_work_of_one_episode_is_bounded(dt):
-    """Issue 10 item 5: dt = 1e-9 ran for over 10 minutes; above MAX_STEPS it is an error naming dt."""
+    """Dt = 1e-9 ran for over 10 minutes; above MAX_STEPS it is an error naming dt."""
     from uuv_envs.simulation import MAX_STEPS
 
     steps = 20.0 / dt

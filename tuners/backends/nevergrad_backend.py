@@ -6,7 +6,7 @@ and scipy 1.17. The probe (:func:`tests.tuners.test_nevergrad.probe`) runs each 
 registry in a subprocess with a hard timeout, on a 3-D and an 18-D problem at budgets 50 and 300
 with one worker and at 300 with four, and records errors, timeouts and threads left alive. A
 name is a member if it passed every probe run without a thread and beats uniform random search
-on both test problems (3 seeds); PSO (named by issue 7) and RandomSearch (a reference) are
+on both test problems (3 seeds); PSO (a classic of the field) and RandomSearch (a reference) are
 members although they do not in 3-D (the tests document this). Excluded, in short:
 
 - *recast* optimisers (Cobyla, Powell, NelderMead, SQP, BOBYQA, BO, CmaFmin2, chains that end in
@@ -15,7 +15,7 @@ members although they do not in 3-D (the tests document this). Excluded, in shor
   main thread leaves it blocked for good: the interpreter then never exits;
 - the meta-model optimisers (MetaModel*, and through them NGOpt and its relatives, Shiwa,
   NgIoh*, Wiz) call ``float()`` on a length-1 array inside ``learn_on_k_best``, a TypeError
-  under numpy >= 2.4, raised while a recast Powell thread waits: the deadlock of issue 7.
+  under numpy >= 2.4, raised while a recast Powell thread waits: a deadlock.
   NGOpt picks Cobyla (recast) for one worker and budgets up to 100 (3-D) or 300 (18-D), a
   meta-model beyond and for several workers (CMA only in 6-D and more at budget 1000 with 4
   workers), so no setting of NGOpt avoids both; the optimisers it would delegate to that do
@@ -101,7 +101,7 @@ _RECAST = (
 _METAMODEL = (
     "its meta-model raises 'TypeError: only 0-dimensional arrays can be converted to Python scalars' "
     "(float() of a length-1 array in learn_on_k_best, an error since numpy 2.4) while a recast Powell "
-    "thread waits for a value, which then never comes: the deadlock of issue 7."
+    "thread waits for a value, which then never comes: a deadlock."
 )
 _NGOPT = (
     "a selector whose choices here are all broken: with one worker it picks Cobyla (recast) up to budget "

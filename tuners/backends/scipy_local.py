@@ -6,7 +6,7 @@ How a callback-driven ``minimize`` becomes ask/tell
 ---------------------------------------------------
 ``minimize`` calls the objective; the loop wants to be asked for points. The three ways out
 are a worker thread (the recaster threads of Nevergrad: a thread blocked in its queue when the
-stage stops early is exactly the deadlock issue 7 reports), replaying ``minimize`` from the
+stage stops early deadlocks), replaying ``minimize`` from the
 start at every ask with a cache of evaluated points (no threads, but O(n^2) solver iterations:
 COBYQA spends milliseconds of Python per iteration in 18-D, so 1,000 evaluations would replay
 about 500,000 iterations, minutes of overhead), or a **greenlet**. This module uses the greenlet:

@@ -9,7 +9,7 @@ length scale by L-BFGS-B over the log hyperparameters.
 
 The length scales are bounded at a few box widths (default ``[0.01, 4]``) rather than at 1e3:
 a length scale of 1000 box widths switches a gain off for the rest of the run (measured on the
-attitude stages, issue 7), while 4 box widths already means "nearly linear across the box",
+attitude stages), while 4 box widths already means "nearly linear across the box",
 and the prior pulls such a gain back as soon as the data show structure along it.
 """
 

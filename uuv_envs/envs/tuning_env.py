@@ -26,10 +26,10 @@ _ATTITUDE = ("roll", "pitch", "yaw")
 
 
 def default_base_gains(dof: str | None) -> np.ndarray:
-    """The paper's context for the loops an environment does not tune (SPEC 5.5).
+    """The paper's context for the loops an environment does not tune (docs/model.md section 5.5).
 
     All zeros for the attitude steps and the square; for the position steps the manual
-    attitude gains of SPEC 5.2 with the other position loops at zero.
+    attitude gains of docs/model.md section 5.2 with the other position loops at zero.
     """
     base = np.zeros(18)
     if dof in ("x", "y", "z"):
@@ -246,7 +246,7 @@ class UUVStepEnv(GainTuningEnv):
 
     ``Box(low, high, (3,), float64)``: the stepped loop's ``[kp, ki, kd]`` in physical units
     (N/m, N/(m s), N s/m for positions; N m/deg, N m/(deg s), N m s/deg for angles). The bounds
-    are the paper's search box for that loop (SPEC 5.1). The box is only the default search
+    are the paper's search box for that loop (docs/model.md section 5.1). The box is only the default search
     space: finite gains outside it are simulated as given. With ``loops=`` the action holds the
     gains of several loops, in the order x, y, z, roll, pitch, yaw.
 
@@ -356,7 +356,7 @@ class UUVSquareEnv(GainTuningEnv):
     """
     ## Description
 
-    Waypoint tracking of the diamond ("square") path of the benchmark (SPEC 3.2): eight
+    Waypoint tracking of the diamond ("square") path of the benchmark (docs/model.md section 3.2): eight
     waypoints around (0, 0), (3, 3), (6, 0), (3, -3), switching when the 6-D distance in m and
     deg is <= 0.2, ending within 0.1 of the last waypoint or at the cap (100 s by default).
     One :meth:`step` runs the whole episode.
@@ -364,7 +364,7 @@ class UUVSquareEnv(GainTuningEnv):
     ## Action Space
 
     ``Box(low, high, (18,), float64)``: all 18 gains, order x, y, z, roll, pitch, yaw, each
-    ``[kp, ki, kd]``, bounded by the paper's search box (SPEC 5.1). Finite gains outside the box
+    ``[kp, ki, kd]``, bounded by the paper's search box (docs/model.md section 5.1). Finite gains outside the box
     are simulated as given. ``loops=`` restricts the action to some loops (the others come
     from ``base_gains``).
 

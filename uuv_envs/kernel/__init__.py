@@ -1,6 +1,6 @@
 """The compiled plant and episode kernel: the only copy of the physics in the package.
 
-One concept per module, in Fossen's notation with the SPEC section each implements:
+One concept per module, in Fossen's notation (the model is documented in docs/model.md):
 
 * :mod:`~uuv_envs.kernel.layout` - the packed vectors and the two state vectors;
 * :mod:`~uuv_envs.kernel.packing` - :class:`~uuv_envs.params.PlantConfig` and tasks to vectors;

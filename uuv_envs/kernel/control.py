@@ -1,4 +1,4 @@
-"""The controller: six parallel PIDs with a filtered derivative, and thrust allocation (SPEC 2.2, 2.3, 9.2).
+"""The controller: six parallel PIDs with a filtered derivative, and thrust allocation (docs/model.md sections 2.2, 2.3 and 9.2).
 
 The PIDs act on the error ``e = r - y`` in m (x, y, z) and deg (roll, pitch, yaw):
 ``u = kp e + ki I + N (kd e - F)`` with ``I' = e`` and the filter ``F' = N (kd e - F)``. Their
@@ -58,7 +58,7 @@ def pid_weights(rate: float, dt: float) -> np.ndarray:
 
 @nb.njit(**INLINE)
 def pid_step(c, gains, p, fw, dt, e0, de0, e1, de1, y0, dy0, y1, dy1):
-    """Advance the controller state ``c`` (integrators and filters) over one step (SPEC 2.3).
+    """Advance the controller state ``c`` (integrators and filters) over one step (docs/model.md section 2.3).
 
     ``e0, de0`` are the error and its rate at the start of the step (with the reference in
     effect over the step), ``e1, de1`` at its end; ``y*`` and ``dy*`` the outputs for a
@@ -90,7 +90,7 @@ def pid_step(c, gains, p, fw, dt, e0, de0, e1, de1, y0, dy0, y1, dy1):
 
 @nb.njit(**INLINE)
 def control_sample(x, c, gains, p, e, y, cmd):
-    """Thruster command of the controller at a sample instant (SPEC 2.2 steps 2-4, 9.2).
+    """Thruster command of the controller at a sample instant (docs/model.md section 2.2 steps 2-4, 9.2).
 
     The six parallel PIDs ``u = kp e + ki I + N (kd e - F)`` (``-kd y`` for a derivative on the
     measurement) act on the error ``e``; the force part is rotated into body axes (R(q)^T of

@@ -1,4 +1,7 @@
-"""Waypoint guidance of the square task: the switching distance and its dense checks between samples (SPEC 3.2, 9)."""
+"""Waypoint guidance of the square task: the switching distance and its dense checks between samples.
+
+The model: docs/model.md sections 3.2 and 9.
+"""
 
 from __future__ import annotations
 
@@ -13,7 +16,7 @@ __all__ = ["weighted_distance", "dense_event"]
 
 @nb.njit(**INLINE)
 def weighted_distance(ref, y, wts):
-    """``sqrt(sum_i (w_i (r_i - y_i))^2)``: the 6-D distance in m and deg mixed (SPEC 7.4)."""
+    """``sqrt(sum_i (w_i (r_i - y_i))^2)``: the 6-D distance in m and deg mixed (docs/model.md section 7.4)."""
     d2 = 0.0
     for i in range(6):
         di = wts[i] * (ref[i] - y[i])

@@ -1,4 +1,7 @@
-"""One integration step of the plant: RK4 for the vehicle, the exact solution for the thruster lag (SPEC 2.4, 9.3)."""
+"""One integration step of the plant: RK4 for the vehicle, the exact solution for the thruster lag.
+
+The model: docs/model.md sections 2.4 and 9.3.
+"""
 
 from __future__ import annotations
 
@@ -12,7 +15,7 @@ __all__ = ["generalised_force", "plant_step"]
 
 @nb.njit(**INLINE)
 def generalised_force(p, f, tau):
-    """``tau = B f``: thruster forces (n,) to body forces and moments (6,), SPEC 2.4."""
+    """``tau = B f``: thruster forces (n,) to body forces and moments (6,), docs/model.md section 2.4."""
     n = int(p[P_NTHR])
     for r in range(6):
         acc = 0.0

@@ -1,4 +1,4 @@
-"""Kinematics of the vehicle: R(q), the quaternion rate and the measured outputs (SPEC 2.4, 2.6).
+"""Kinematics of the vehicle: R(q), the quaternion rate and the measured outputs (docs/model.md sections 2.4 and 2.6).
 
 Fossen's notation: ``eta = [p; q]`` with the NED position ``p`` and the body-to-NED quaternion
 ``q = [q0, q1, q2, q3]`` (scalar first); ``nu = [nu_1; nu_2]`` with body linear velocity
@@ -41,7 +41,7 @@ def rotation(q0, q1, q2, q3, nq):
 
 @nb.njit(**INLINE)
 def quaternion_rate(q0, q1, q2, q3, pr, qr, rr, gamma):
-    """``q' = T(q) nu_2 / 2 + gamma / 2 (1 - q.q) q`` (Fossen 2.87 with normalisation feedback, SPEC 2.4)."""
+    """``q' = T(q) nu_2 / 2 + gamma / 2 (1 - q.q) q`` (Fossen 2.87 with normalisation feedback, docs/model.md section 2.4)."""
     kq = 0.5 * gamma * (1.0 - (q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3))
     d0 = 0.5 * (-q1 * pr - q2 * qr - q3 * rr) + kq * q0
     d1 = 0.5 * (q0 * pr - q3 * qr + q2 * rr) + kq * q1
@@ -52,7 +52,7 @@ def quaternion_rate(q0, q1, q2, q3, pr, qr, rr, gamma):
 
 @nb.njit(**INLINE)
 def attitude_angles(q0, q1, q2, q3, zyx):
-    """Roll, pitch, yaw in rad from a (not necessarily unit) quaternion (SPEC 2.6).
+    """Roll, pitch, yaw in rad from a (not necessarily unit) quaternion (docs/model.md section 2.6).
 
     ``zyx = False`` gives the XYZ-sequence angles of MATLAB ``quat2angle(q, 'XYZ')`` that the
     original uses; ``zyx = True`` the usual ZYX Euler angles.

@@ -2,8 +2,8 @@
 
 Fossen (2011) notation and equations: C_RB (3.57), C_A (6.43), diagonal linear plus quadratic
 damping on the relative velocity nu_r = nu - nu_c, restoring forces g(eta) (4.6), as the
-original model writes them (SPEC 2.4, 9.3), quirks included where :class:`PlantConfig` asks
-(SPEC 7.1-7.3). Frames and units: :mod:`uuv_envs.params`.
+original model writes them (docs/model.md sections 2.4 and 9.3), quirks included where :class:`PlantConfig` asks
+(docs/model.md sections 7.1, 7.2 and 7.3). Frames and units: :mod:`uuv_envs.params`.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ __all__ = ["vehicle_derivatives"]
 
 @nb.njit(**INLINE)
 def vehicle_derivatives(x, p, tau, dx):
-    """Time derivative of the vehicle states eta and nu (SPEC 2.4, 9.3), into ``dx[0:13]``.
+    """Time derivative of the vehicle states eta and nu (docs/model.md sections 2.4 and 9.3), into ``dx[0:13]``.
 
     Parameters
     ----------
@@ -61,14 +61,14 @@ def vehicle_derivatives(x, p, tau, dx):
     rr = x[12]
     nq = q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3
 
-    # --- kinematics (SPEC 2.4): p' = R(q) nu_1, q' = T(q) nu_2 / 2 + gamma/2 (1 - q.q) q.
+    # --- kinematics (docs/model.md section 2.4): p' = R(q) nu_1, q' = T(q) nu_2 / 2 + gamma/2 (1 - q.q) q.
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation(q0, q1, q2, q3, 1.0)
     dx[0] = r00 * u + r01 * v + r02 * w
     dx[1] = r10 * u + r11 * v + r12 * w
     dx[2] = r20 * u + r21 * v + r22 * w
     dx[3], dx[4], dx[5], dx[6] = quaternion_rate(q0, q1, q2, q3, pr, qr, rr, p[P_GAMMA])
 
-    # --- current in body axes and its "derivative" term (SPEC 2.4 kinetics, 7.1, 7.2).
+    # --- current in body axes and its "derivative" term (docs/model.md section 2.4 kinetics, 7.1, 7.2).
     c0 = p[P_CUR]
     c1 = p[P_CUR + 1]
     c2 = p[P_CUR + 2]
@@ -151,14 +151,14 @@ def vehicle_derivatives(x, p, tau, dx):
     e4 = (p[P_DL + 4] + p[P_DQ + 4] * abs(qr)) * qr
     e5 = (p[P_DL + 5] + p[P_DQ + 5] * abs(rr)) * rr
 
-    # --- restoring forces -g(eta) (SPEC 2.4): rotate NED z into body axes with conj(q)/|q|.
+    # --- restoring forces -g(eta) (docs/model.md section 2.4): rotate NED z into body axes with conj(q)/|q|.
     # with s = conj(q)/|q|: s_i s_j = +-q_i q_j / |q|^2
     inv_nrm = 1.0 / math.sqrt(nq)
     inv_nq = inv_nrm * inv_nrm
     qv2 = q1 * q1 + q2 * q2 + q3 * q3
     if p[P_REST_EXACT] != 0.0:
         sc = (q0 * q0 - qv2) * inv_nq
-    else:  # the original's (q0 - |qv|) in place of (q0^2 - |qv|^2), SPEC 7.3
+    else:  # the original's (q0 - |qv|) in place of (q0^2 - |qv|^2), docs/model.md section 7.3
         sc = (q0 - math.sqrt(qv2)) * inv_nrm
     gb0 = 2.0 * (q1 * q3 - q0 * q2) * inv_nq
     gb1 = 2.0 * (q2 * q3 + q0 * q1) * inv_nq

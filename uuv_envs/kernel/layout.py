@@ -4,7 +4,7 @@ The compiled functions read flat float64 vectors built in Python (:mod:`uuv_envs
 so that numba compiles one function for every configuration. The constants below are the only
 place the layout is written down.
 
-Plant state ``x`` (SPEC 9.1), length ``N_PLANT_FIXED + n_thrusters``:
+Plant state ``x`` (docs/model.md section 9.1), length ``N_PLANT_FIXED + n_thrusters``:
 
 ======  ==========================================================
 0:3     eta_1 = [x, y, z], NED position, m
@@ -13,7 +13,7 @@ Plant state ``x`` (SPEC 9.1), length ``N_PLANT_FIXED + n_thrusters``:
 13:     f, thrust of each thruster, N
 ======  ==========================================================
 
-Controller state ``c`` (SPEC 2.3), length ``N_CONTROL``:
+Controller state ``c`` (docs/model.md section 2.3), length ``N_CONTROL``:
 
 ======  ==========================================================
 0:6     PID integrator states I, m s or deg s

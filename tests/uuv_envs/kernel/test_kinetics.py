@@ -1,4 +1,4 @@
-"""Kinetics of the compiled plant (uuv_envs.kernel.kinetics), checked against Fossen's model and the SPEC figures.
+"""Kinetics of the compiled plant (uuv_envs.kernel.kinetics), checked against Fossen's model and the figures.
 
 ``vehicle_derivatives`` returns M^-1 f; multiplying by the mass matrix recovers the generalised
 force f = tau + M_A nu_c' - C(nu) nu - D nu_r - g(eta), which is what the checks look at.
@@ -36,7 +36,7 @@ def test_no_current_neutral_level_vehicle_feels_no_force():
 @pytest.mark.parametrize("restoring", ["original", "exact"])
 @pytest.mark.parametrize("axis", [3, 4])
 def test_restoring_stiffness_in_roll_and_pitch(axis, restoring):
-    """K = -(W z_g + |B| |z_b|) phi for a small roll (SPEC: -24.53 N m/rad); the same in pitch."""
+    """K = -(W z_g + |B| |z_b|) phi for a small roll (docs/model.md section 2.4: -24.53 N m/rad); the same in pitch."""
     plant = PlantConfig(restoring_rotation=restoring)
     angle = 1e-4
     q = [math.cos(angle / 2), 0.0, 0.0, 0.0]
@@ -60,7 +60,7 @@ def test_exact_restoring_force_is_the_rotated_weight_and_buoyancy():
 
 
 def test_original_restoring_rotation_errs_below_0p02_newton():
-    """SPEC 7.3: the original's scalar (q0 - |qv|) only changes the (tiny) net vertical force."""
+    """The original's scalar (q0 - |qv|) only changes the (tiny) net vertical force (docs/model.md section 7.3)."""
     orig = PlantConfig(current_mps=(0.0, 0.0, 0.0))
     exact = PlantConfig(current_mps=(0.0, 0.0, 0.0), restoring_rotation="exact")
     worst = 0.0
@@ -72,7 +72,7 @@ def test_original_restoring_rotation_errs_below_0p02_newton():
 
 
 def test_original_current_derivative_term():
-    """SPEC 7.2: M_A [S~ nu_c; 0] with S~ = [[0, -r, q], [r, 0, -w], [-q, w, 0]] and nu_c = (0.7, 0, 0)."""
+    """M_A [S~ nu_c; 0] with S~ = [[0, -r, q], [r, 0, -w], [-q, w, 0]] and nu_c = (0.7, 0, 0) (docs/model.md section 7.2)."""
     nu = np.array([0.1, -0.2, 0.15, 0.3, -0.4, 0.5])
     orig = PlantConfig()
     exact = PlantConfig(current_derivative="exact")  # body-fixed current: its true derivative is 0
