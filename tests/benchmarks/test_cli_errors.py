@@ -81,6 +81,7 @@ def test_unwritable_output_folder(tmp_path, capsys):
     assert blocker.read_text() == "not a folder"
 
 
+@pytest.mark.slow
 def test_unreachable_scheduler_fails_fast(tmp_path, capsys):
     t0 = time.perf_counter()
     err = _fails_at_start([*BASE, "--scheduler", "tcp://127.0.0.1:1"], tmp_path / "out", capsys)

@@ -44,6 +44,7 @@ def stat_of(p: Path) -> tuple[int, bytes]:
 
 
 # ------------------------------------------------------------------------- 1. local pool
+@pytest.mark.slow
 def test_quick_grid_local_pool_one_ok_record_per_key(quick_pool):
     root, specs = quick_pool["root"], quick_pool["specs"]
     assert len(specs) == len(OPTIMIZERS) * len(PLANS) * 2 == 8
@@ -120,6 +121,7 @@ def test_quick_grid_local_pool_report_tables(quick_pool):
     assert sorted(r["optimizer"] for r in win) == sorted(OPTIMIZERS)
 
 
+@pytest.mark.slow
 def test_rerun_of_finished_grid_runs_nothing_and_keeps_records(quick_pool, capsys):
     root = quick_pool["root"]
     before = {p.name: stat_of(p) for p in record_files(root)}
@@ -141,6 +143,7 @@ def dask_cluster():
         cluster.close()
 
 
+@pytest.mark.slow
 def test_dask_cluster_gives_records_identical_to_local_pool(quick_pool, dask_cluster, tmp_path, capsys):
     root = tmp_path / "dask"
     address = dask_cluster.scheduler_address
@@ -157,6 +160,7 @@ def test_dask_cluster_gives_records_identical_to_local_pool(quick_pool, dask_clu
 
 
 # ------------------------------------------------------------------------- 4. report
+@pytest.mark.slow
 def test_report_command_regenerates_identical_report(quick_pool):
     root = quick_pool["root"]
     for name in ["summary.md", *CSV_FILES, *PNG_FILES]:
@@ -173,6 +177,7 @@ def test_report_command_regenerates_identical_report(quick_pool):
         assert (root / name).is_file(), name
 
 
+@pytest.mark.slow
 def test_report_reads_only_the_records_folder(quick_pool, tmp_path):
     """A copy of records/ alone yields the same tables (summary.md differs only in the folder it names)."""
     copy = tmp_path / "copy"
@@ -192,6 +197,7 @@ def test_report_command_without_records_exits_2(tmp_path, capsys):
 
 
 # ------------------------------------------------------------------------- 5. failing optimiser
+@pytest.mark.slow
 def test_failing_optimizer_is_recorded_and_retried(tmp_path, capsys):
     root = tmp_path / "out"
     args = quick_args(root, "--seeds", "1", "--workers", "2", optimizers=["random", FAILING], plans=["paper-staged"])
@@ -242,6 +248,7 @@ def test_failing_optimizer_is_recorded_and_retried(tmp_path, capsys):
     assert stray_files(root) == []
 
 
+@pytest.mark.slow
 def test_failed_run_succeeds_on_retry(tmp_path, monkeypatch, capsys):
     flag = tmp_path / "fail-now"
     flag.touch()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from benchmarks import figures as F
 from benchmarks import tables as T
@@ -52,6 +53,7 @@ def _inside(fig, artist) -> bool:
     return page.x0 - 1 <= box.x0 and box.x1 <= page.x1 + 1 and page.y0 - 1 <= box.y0 and box.y1 <= page.y1 + 1
 
 
+@pytest.mark.slow
 def test_forty_optimisers_get_forty_distinct_lines_and_a_legend_outside_the_panels():
     runs = _many_runs(40)
     for plan in ("paper-staged", "paper-simultaneous"):

@@ -283,6 +283,7 @@ def test_run_one_in_process_matches_the_pool(quick_pool):
 
 
 # ------------------------------------------------------------------------- run_grid
+@pytest.mark.slow
 @pytest.mark.parametrize("workers", [1, 2])
 def test_run_grid_writes_every_record_and_reports_each(tmp_path, workers):
     specs = [RunSpec(optimizer=FAILING, plan="paper-staged", seed=s, budget_scale=QUICK_SCALE) for s in range(3)]
@@ -297,6 +298,7 @@ def test_run_grid_writes_every_record_and_reports_each(tmp_path, workers):
     assert run_grid([], store, workers=workers) == []
 
 
+@pytest.mark.slow
 def test_a_worker_that_dies_is_recorded_and_the_grid_goes_on(tmp_path):
     dies = RunSpec(optimizer="tests.benchmarks.failing_optimizer:Dies", plan="paper-simultaneous", seed=0,
                    budget_scale=QUICK_SCALE)

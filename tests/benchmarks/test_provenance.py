@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from benchmarks import provenance as P
 from benchmarks.cli import main
 from benchmarks.store import RecordStore
@@ -55,6 +57,7 @@ def test_provenance_of_this_checkout_and_staleness():
     assert P.is_stale({}) and P.is_stale({"provenance": "x"})
 
 
+@pytest.mark.slow
 def test_stale_records_are_reused_with_a_warning_or_rerun_with_rerun_stale(tmp_path, capsys):
     root = tmp_path / "out"
     args = quick_args(root, "--workers", "1", "--seeds", "1", optimizers=["random"], plans=["paper-staged"])

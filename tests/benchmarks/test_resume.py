@@ -78,6 +78,7 @@ def _cleanup(proc: subprocess.Popen) -> None:
         pass
 
 
+@pytest.mark.slow
 def test_sigkill_then_rerun_keeps_finished_records(tmp_path, quick_pool):
     root = tmp_path / "out"
     cmd = [sys.executable, "-m", "benchmarks", *quick_args(root, "--seeds", "4", "--workers", "1")]
@@ -119,6 +120,7 @@ def test_sigkill_then_rerun_keeps_finished_records(tmp_path, quick_pool):
         assert outcome(records[key]) == outcome(rec), key
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("how", ["SIGINT to the process group (Ctrl-C)", "SIGTERM to uuv-bench"])
 def test_interrupt_stops_cleanly_with_counts_and_the_resume_command(tmp_path, how):
     """No traceback, exit 130, how many runs are finished and remain, the command to resume."""

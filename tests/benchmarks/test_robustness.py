@@ -14,6 +14,7 @@ TINY = ["--seeds", "1", "--optimizers", "random", "--budget-scale", "0.001", "--
         "--scenarios", "uncertain-10", "--no-progress"]
 
 
+@pytest.mark.slow
 def test_tiny_robustness_grid_writes_the_table_and_resumes(tmp_path, capsys):
     out = tmp_path / "rb"
     args = [*TINY, "--out", str(out)]

@@ -70,6 +70,7 @@ def test_report_names_damaged_records_sets_them_aside_and_leaves_them_out(tmp_pa
         assert not (store.folder / name).exists()
 
 
+@pytest.mark.slow
 def test_damaged_record_found_by_a_run_is_named_moved_and_rerun(tmp_path, capsys):
     root = tmp_path / "out"
     args = quick_args(root, "--workers", "1", "--seeds", "1", optimizers=["random"], plans=["paper-staged"])

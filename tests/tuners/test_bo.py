@@ -112,6 +112,7 @@ def test_bo_finds_the_narrow_valley_that_random_search_misses():
     assert bo_hits > rs_hits
 
 
+@pytest.mark.slow
 def test_bo_trust_region_beats_random_search_in_18d():
     budget = 150
     ctx = _context(18, budget)

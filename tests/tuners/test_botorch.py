@@ -43,6 +43,7 @@ def test_asks_one_point_in_the_unit_cube_sobol_first():
     assert np.all(x[:6].min(0) < 0.35) and np.all(x[:6].max(0) > 0.65)
 
 
+@pytest.mark.slow
 def test_same_seed_same_points_and_other_seed_other_points():
     a, _ = drive("botorch", 0, 8, n_initial=5, **FAST)
     b, _ = drive("botorch", 0, 8, n_initial=5, **FAST)
@@ -69,6 +70,7 @@ def test_learns_from_log_cost_by_default_and_cost_on_request():
     assert not np.array_equal(raw, raw_other)
 
 
+@pytest.mark.slow
 def test_beats_random_search_on_a_shifted_sphere_with_a_known_optimum():
     """f(u) = sum((u - 0.3)^2), minimum 0 at u = 0.3; budget 20 (6 Sobol + 14 qLogNEI points).
 

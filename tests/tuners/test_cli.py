@@ -49,6 +49,7 @@ def _check_run_dir(run_dir: Path) -> PlanResult:
 MANUAL_COMPLETION_TOLERANCE_S = 0.5
 
 
+@pytest.mark.slow
 def test_paper_staged_end_to_end_prints_the_manual_gains_papers_completion_time(tmp_path, capsys):
     code = main(
         ["--plan", "paper-staged", "--optimizer", "gp-bo", "--seed", "0", "--out", str(tmp_path), "--budget-scale", "0.05",
@@ -73,6 +74,7 @@ def test_paper_staged_end_to_end_prints_the_manual_gains_papers_completion_time(
     assert sorted(p.stem for p in (run_dir / "stages").glob("*.json")) == sorted(s.stage for s in res.stages)
 
 
+@pytest.mark.slow
 def test_paper_simultaneous_end_to_end_with_a_shorter_closing_cap(tmp_path, capsys):
     code = main(
         ["--plan", "paper-simultaneous", "--optimizer", "cmaes", "--seed", "2", "--out", str(tmp_path),
@@ -313,6 +315,7 @@ def _wait_for(marker: Path, proc: subprocess.Popen, timeout: float = 600.0) -> N
         time.sleep(0.02)
 
 
+@pytest.mark.slow
 def test_sigint_saves_finished_stages_and_a_rerun_resumes_to_the_uninterrupted_result(tmp_path, capsys, no_figures):
     plan = _plan_file(tmp_path, RESUME_PLAN)
     common = ["--plan", str(plan), "--seed", "3", "--no-progress", "--closing-cap", "20"]
@@ -349,6 +352,7 @@ def test_sigint_saves_finished_stages_and_a_rerun_resumes_to_the_uninterrupted_r
     assert [c.cost for c in resumed.closing] == [c.cost for c in fresh.closing]
 
 
+@pytest.mark.slow
 def test_sigterm_before_any_stage_finishes_ends_cleanly_and_leaves_no_folder(tmp_path):
     plan = _plan_file(tmp_path, RESUME_PLAN)
     out, marker = tmp_path / "new" / "out", tmp_path / "paused"
@@ -366,6 +370,7 @@ def test_sigterm_before_any_stage_finishes_ends_cleanly_and_leaves_no_folder(tmp
     assert not (tmp_path / "new").exists()
 
 
+@pytest.mark.slow
 def test_analyze_and_propose_are_subcommands_of_uuv_tune(tmp_path):
     """``uuv-tune analyze`` and ``uuv-tune propose`` reach the analysis entry points."""
     from tuners.cli import main

@@ -116,6 +116,7 @@ def test_same_seed_same_points_and_other_seed_other_points(backend, seed):
     assert np.abs(a - c).max() > 1e-3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 1])
 def test_improves_clearly_on_the_quadratic(backend, seed):
     """Every backend, even random search and RL, beats a quarter of the median random cost in 60."""

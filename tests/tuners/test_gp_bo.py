@@ -471,6 +471,7 @@ def test_random_active_set_is_a_uniform_subset_redrawn_at_every_fit():
     assert opt.stats["refits"] == 2
 
 
+@pytest.mark.slow
 def test_schedule_refits_less_often_than_every_iteration():
     _, sched = drive("gp-bo", 0, 50, n_candidates=300, refit="schedule")
     _, ev = drive("gp-bo", 0, 50, n_candidates=300)
@@ -497,6 +498,7 @@ def test_best_newest_active_set_caps_the_model_and_keeps_the_best_point():
 # --------------------------------------------------------------------------- optimisation quality
 
 
+@pytest.mark.slow
 def test_gp_bo_with_a_deterministic_noise_floor_reaches_1e_3_on_the_quadratic():
     """f(u) = sum((u - 0.3)^2) has its analytic minimum 0 at u = 0.3.
 
@@ -508,6 +510,7 @@ def test_gp_bo_with_a_deterministic_noise_floor_reaches_1e_3_on_the_quadratic():
     assert max(bests) < 1e-3, bests
 
 
+@pytest.mark.slow
 def test_gp_bo_with_the_default_noise_floor_reaches_5e_3_on_the_quadratic():
     """The default floor (0.1 std, deviation 1) models part of the bowl as noise, so less precision.
 
@@ -528,6 +531,7 @@ def _valley(u: np.ndarray) -> np.ndarray:
     return 1.0 + 29.0 * (1.0 - np.exp(-r2)) + 300.0 * (u[:, 1] < 0.1)
 
 
+@pytest.mark.slow
 def test_gp_bo_beats_random_search_on_a_valley_beside_a_cliff():
     """Equal budgets (40) and seeds: gp-bo's best is lower than random search's on average."""
     gp = [_valley(drive("gp-bo", s, 40, cost_fn=_valley, n_candidates=1000)[0]).min() for s in range(3)]

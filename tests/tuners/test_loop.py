@@ -106,6 +106,7 @@ def test_crashed_evaluations_get_the_finite_penalty_and_the_run_goes_on(name):
         "gp-bo",
     ],
 )
+@pytest.mark.slow
 def test_model_based_backends_learn_to_avoid_the_crash_region(name):
     """Measured, seeds 0-3, 40 evaluations: crashes in the first 10 vs the last 10 of each run."""
     first = last = 0

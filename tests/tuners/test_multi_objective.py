@@ -77,6 +77,7 @@ def test_bad_multi_objective_arguments():
         ("UUVSquare", {"max_duration_s": 10.0, "scenarios": {"name": "all", "n": 2, "seed": 0}}, ("etxiae", "energy")),
     ],
 )
+@pytest.mark.slow
 def test_the_env_cost_vector_is_the_cost_of_one_env_per_objective(env_id, kwargs, objectives):
     """Column j of ``evaluate(actions, objectives)`` is what an env built with objective j returns."""
     import gymnasium as gym

@@ -270,6 +270,7 @@ def test_options_of_a_plain_class_must_be_empty():
 # --------------------------------------------------------------------------- every member, in subprocesses
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("member", MEMBERS)
 def test_member_contract(reports, member):
     r = _report(reports, member)
@@ -300,6 +301,7 @@ def _log_bests(bests) -> float:
     return float(np.mean(np.log10(np.asarray(bests, dtype=float) + 1e-300)))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("member", MEMBERS)
 @pytest.mark.parametrize("d, budget", PROBLEMS)
 def test_member_improves_on_random_search(reports, member, d, budget):
@@ -313,6 +315,7 @@ def test_member_improves_on_random_search(reports, member, d, budget):
     assert ours < rand, (member, d, ours, rand)
 
 
+@pytest.mark.slow
 @pytest.mark.upstream
 @pytest.mark.parametrize(("d", "member"), [(d, m) for d, ms in NOT_BETTER_THAN_RANDOM.items() for m in ms])
 def test_members_documented_as_no_better_than_random_search_still_are(reports, d, member):
@@ -323,6 +326,7 @@ def test_members_documented_as_no_better_than_random_search_still_are(reports, d
     assert ours >= rand, f"{member} now beats random search in {d}-D: remove it from NOT_BETTER_THAN_RANDOM"
 
 
+@pytest.mark.slow
 @pytest.mark.upstream
 def test_ngopt_still_breaks_as_recorded():
     """NGOpt (3-D, budget 300, one worker) raises the meta-model TypeError and leaves a thread behind.
@@ -335,6 +339,7 @@ def test_ngopt_still_breaks_as_recorded():
     assert r["threads"], r
 
 
+@pytest.mark.slow
 def test_one_plus_one_runs_a_real_stage_through_the_loop():
     """nevergrad:OnePlusOne through tuners.run_stage on the yaw step stage (budget 20)."""
     pytest.importorskip("nevergrad")

@@ -110,6 +110,7 @@ GA = {"sampler_options": {"population_size": 16}}
         ("GPSampler", 16, 3, {}),
     ],
 )
+@pytest.mark.slow
 def test_model_based_members_beat_random_search_at_an_equal_budget(member, budget, seeds, options):
     """The mean best over the seeds is under half of random search's at the same budget."""
     assert member in MODEL_BASED

@@ -113,11 +113,13 @@ def _same_runs(a, b):
     assert [(c.cost, c.completion_time_s) for c in a.closing] == [(c.cost, c.completion_time_s) for c in b.closing]
 
 
+@pytest.mark.slow
 def test_two_workers_give_the_same_gp_bo_result(staged, staged_2_workers):
     """About 10 s: the stages run in two spawned worker processes."""
     _same_runs(staged, staged_2_workers)
 
 
+@pytest.mark.slow
 def test_two_workers_give_the_same_random_search_result(tmp_path):
     """The process plumbing (seeds, hand-off across waves, order of results, stages stored by
     the parent as the workers finish them) without BLAS."""

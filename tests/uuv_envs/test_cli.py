@@ -30,6 +30,7 @@ def _strict_json(text: str):
     return json.loads(text, parse_constant=reject)
 
 
+@pytest.mark.slow
 def test_default_run_writes_table_json_and_figures(tmp_path, capsys):
     assert main(["--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out

@@ -87,6 +87,7 @@ def test_reference_data_is_complete(simulink_runs, step_runs, square_run):
         assert all(len(e["gains"]) == sum(r["tuned_mask"]) for e in r["evaluations"])
 
 
+@pytest.mark.slow
 def test_step_costs_converged_in_dt_except_the_chaotic_episode(step_results):
     """Only the documented tumbling episode changes by more than 1e-3 when dt is halved."""
     unconverged = set()
@@ -167,6 +168,7 @@ def square_results(square_run):
     return g, recorded_costs(square_run), simulate_batch(g, SquareTask())
 
 
+@pytest.mark.slow
 def test_square_log_costs_match_simulink(square_results):
     _, rec, b = square_results
     assert not b.crashed.any()

@@ -49,6 +49,7 @@ def test_ise_and_itae_are_consistent_with_the_iae_of_a_real_response():
     assert ep.itae >= 1.0 * ep.cost  # every error of a step counts from t >= 1 s
 
 
+@pytest.mark.slow
 def test_noise_is_reproducible_by_seed_and_changes_the_cost():
     plant = PlantConfig(measurement_noise_std=(0.0, 0.0, 0.0, 0.0, 0.0, 0.5))
     task = StepTask(dof="yaw")
@@ -78,6 +79,7 @@ def test_a_measurement_delay_degrades_a_tuned_loop_and_spares_an_untuned_one():
     assert still.cost == simulate(np.zeros(18), task).cost
 
 
+@pytest.mark.slow
 def test_batches_carry_plants_and_seeds_bit_for_bit():
     plant = PlantConfig(measurement_noise_std=(0.05,) * 3 + (0.2,) * 3, measurement_delay_s=0.005)
     task = StepTask(dof="yaw")

@@ -51,6 +51,7 @@ def test_plot_trail_step_and_without_trail():
     assert len(sq.get_axes()[6].get_lines()) == 2  # the diamond and its waypoints
 
 
+@pytest.mark.slow
 def test_trail_image(square_episode):
     task, ep = square_episode
     img = trail_image(ep.trail, task)

@@ -117,6 +117,7 @@ def _run_in_fresh_process(order: str) -> dict:
     return json.loads(res.stdout.strip().splitlines()[-1])
 
 
+@pytest.mark.slow
 def test_simulate_batch_bit_identical_to_simulate_in_any_call_order(cached_kernels):
     first = _run_in_fresh_process("batch-first")
     second = _run_in_fresh_process("single-first")
@@ -307,6 +308,7 @@ def test_divergent_gains_give_finite_costs_or_a_worse_crash(gains, task):
         assert ep.log_cost < log_cost
 
 
+@pytest.mark.slow
 def test_crash_penalty_is_worse_than_every_recorded_episode(step_runs, square_run):
     for run in step_runs[:4]:
         task = StepTask(dof=run["dof"])

@@ -106,6 +106,7 @@ def no_delay():
     return linearization(include_delay=False)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("k", range(6))
 def test_open_loop_step_matches_the_kernel(k, no_delay):
     """A small step of each PID output, 1 s open loop: linear vs compiled kernel within 2 % of the response."""

@@ -36,6 +36,7 @@ def z() -> np.ndarray:
     return _draws(12345, N, 6)
 
 
+@pytest.mark.slow
 def test_moments_are_standard_normal(z):
     v = z.ravel()
     assert abs(v.mean()) < 5 * SE
