@@ -108,8 +108,17 @@ def test_quick_grid_local_pool_report_tables(quick_pool):
 
     tests = read_csv(root / "staged_vs_simultaneous.csv")
     assert sorted(r["optimizer"] for r in tests) == sorted(OPTIMIZERS)
+    from scipy.stats import mannwhitneyu
+
+    def closing(opt, plan):  # the tuned gains' closing ln eTxIAE of each run, from the records themselves
+        return [next(c["log_cost"] for c in rec["result"]["closing"] if c["label"] == "tuned")
+                for rec in quick_pool["records"].values()
+                if rec["spec"]["optimizer"] == opt and rec["spec"]["plan"] == plan]
+
     for r in tests:
-        assert 0.0 <= float(r["p-value"]) <= 1.0
+        staged, simult = closing(r["optimizer"], "paper-staged"), closing(r["optimizer"], "paper-simultaneous")
+        expected = mannwhitneyu(staged, simult, alternative="two-sided").pvalue
+        assert float(r["p-value"]) == pytest.approx(expected, rel=0.01, abs=1e-3)  # as printed (3 significant digits)
         assert (r["n staged"], r["n simult."]) == ("2", "2")
         assert r["evaluations used (median staged / simult.)"] == "45 / 50"
 
