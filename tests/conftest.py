@@ -12,11 +12,19 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
+
+# A suite started in the background (`nohup`, `cmd &` in a script) inherits SIGINT ignored, and so would
+# every process it starts, where Python then installs no KeyboardInterrupt: the Ctrl-C tests would wait
+# for an interruption that cannot come. The test process takes Python's own handler instead; a caught
+# signal is reset to the default at exec, so the processes the tests start get Ctrl-C as a terminal's do.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 pytest_plugins = ("pytester",)  # tests/test_require_extras.py runs pytest on small test files
 
