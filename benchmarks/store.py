@@ -17,7 +17,7 @@ from typing import Any
 
 from uuv_envs.fileio import atomic_write_json
 
-__all__ = ["RecordStore", "StoredRecord", "DamagedRecord", "Scan", "check_record"]
+__all__ = ["RecordStore", "StoredRecord", "DamagedRecord", "Scan", "check_record", "move_aside"]
 
 STATUSES = ("ok", "failed")
 
@@ -106,6 +106,19 @@ def check_record(record: Any, name: str) -> Any:
         raise ValueError(f"its result is not a plan result ({type(exc).__name__}: {exc})") from None
 
 
+def move_aside(path: Path, dest_dir: Path) -> Path:
+    """Move ``path`` into ``dest_dir`` (created if missing) under its own name, or a numbered one
+    (``name.1.json``, ...) if taken: a damaged or stale file is set aside, never deleted."""
+    dest_dir.mkdir(parents=True, exist_ok=True)
+    dest = dest_dir / path.name
+    n = 1
+    while dest.exists():
+        dest = dest_dir / f"{path.stem}.{n}{path.suffix}"
+        n += 1
+    os.replace(path, dest)
+    return dest
+
+
 class RecordStore:
     """A folder of run records ``<key>.json`` under ``<root>/records``.
 
@@ -157,15 +170,7 @@ class RecordStore:
 
     def move_aside(self, path: Path, into: str) -> Path:
         """Move a record file into ``records/<into>/`` (a numbered name if taken); returns the new path."""
-        dest_dir = self.folder / into
-        dest_dir.mkdir(parents=True, exist_ok=True)
-        dest = dest_dir / path.name
-        n = 1
-        while dest.exists():
-            dest = dest_dir / f"{path.stem}.{n}{path.suffix}"
-            n += 1
-        os.replace(path, dest)
-        return dest
+        return move_aside(path, self.folder / into)
 
     def scan(self, *, quarantine: bool = True) -> Scan:
         """Read every ``<key>.json``; damaged ones are moved into ``records/damaged/`` if ``quarantine``."""

@@ -16,12 +16,12 @@ record is one stage's outcome or one gain set's held-out flights.
 from __future__ import annotations
 
 import json
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from benchmarks.store import move_aside
 from uuv_envs.fileio import atomic_write_json
 
 __all__ = ["RunFolder", "Damaged"]
@@ -102,12 +102,4 @@ class RunFolder:
             return None
 
     def _move_aside(self, path: Path) -> Path:
-        dest_dir = self.folder / "damaged"
-        dest_dir.mkdir(parents=True, exist_ok=True)
-        dest = dest_dir / path.name
-        n = 1
-        while dest.exists():
-            dest = dest_dir / f"{path.stem}.{n}{path.suffix}"
-            n += 1
-        os.replace(path, dest)
-        return dest
+        return move_aside(path, self.folder / "damaged")
