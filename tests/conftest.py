@@ -19,6 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from benchmarks.studies.fidelity_errors import full_gains, recorded_costs  # noqa: F401 - shared with the fidelity tests
+
 # A suite started in the background (`nohup`, `cmd &` in a script) inherits SIGINT ignored, and so would
 # every process it starts, where Python then installs no KeyboardInterrupt: the Ctrl-C tests would wait
 # for an interruption that cannot come. The test process takes Python's own handler instead; a caught
@@ -72,19 +74,6 @@ def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo) -> Itera
     if reason is not None:
         _fail(report, reason)
     return report
-
-
-def full_gains(run: dict) -> np.ndarray:
-    """The (n, 18) gain vectors of a recorded run: base_gains with the tuned slots replaced."""
-    base = np.asarray(run["base_gains"], dtype=float)
-    mask = np.asarray(run["tuned_mask"], dtype=bool)
-    g = np.tile(base, (len(run["evaluations"]), 1))
-    g[:, mask] = np.array([e["gains"] for e in run["evaluations"]], dtype=float)
-    return g
-
-
-def recorded_costs(run: dict) -> np.ndarray:
-    return np.array([e["cost"] for e in run["evaluations"]], dtype=float)
 
 
 @pytest.fixture

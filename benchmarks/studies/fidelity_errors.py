@@ -24,7 +24,8 @@ CONVERGENCE_RTOL = 1e-3  # cost at dt vs dt/2 (as in test_fidelity.py)
 QUANTILES = (0.5, 0.9, 0.99)
 
 
-def _full_gains(run: dict) -> np.ndarray:
+def full_gains(run: dict) -> np.ndarray:
+    """The (n, 18) gain vectors of a recorded run: base_gains with the tuned slots replaced."""
     base = np.asarray(run["base_gains"], dtype=float)
     mask = np.asarray(run["tuned_mask"], dtype=bool)
     g = np.tile(base, (len(run["evaluations"]), 1))
@@ -32,7 +33,8 @@ def _full_gains(run: dict) -> np.ndarray:
     return g
 
 
-def _costs(run: dict) -> np.ndarray:
+def recorded_costs(run: dict) -> np.ndarray:
+    """The costs the original model recorded for a run's evaluations, shape (n,)."""
     return np.array([e["cost"] for e in run["evaluations"]], dtype=float)
 
 
@@ -50,7 +52,7 @@ def main(argv: list[str] | None = None) -> None:
 
     rel_conv, unconverged = [], []
     for run in (r for r in runs if r["task"] == "step"):
-        g, rec = _full_gains(run), _costs(run)
+        g, rec = full_gains(run), recorded_costs(run)
         task = StepTask(dof=run["dof"])
         a = simulate_batch(g, task, dt=DT)
         b = simulate_batch(g, task, dt=DT / 2)
@@ -67,7 +69,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f"step, not converged in dt: {dof} run {run_id} #{i}: rel. error {rel:.6e}, |c(dt) - c(dt/2)| / c {conv:.3e}")
 
     (sq,) = [r for r in runs if r["task"] == "square"]
-    g, rec = _full_gains(sq), _costs(sq)
+    g, rec = full_gains(sq), recorded_costs(sq)
     b = simulate_batch(g, SquareTask())
     err = np.abs(b.log_cost - np.log(rec))
     nc = ~b.completed
@@ -88,7 +90,7 @@ def main(argv: list[str] | None = None) -> None:
     if unconverged:
         dof, run_id, i = unconverged[0][:3]
         (run,) = [r for r in runs if r["task"] == "step" and r["dof"] == dof and r["run"] == run_id]
-        gi, ri = _full_gains(run)[i], _costs(run)[i]
+        gi, ri = full_gains(run)[i], recorded_costs(run)[i]
         for dt in (2.5e-3, 1.25e-3, 5e-4, 2.5e-4, 1e-4):
             c = simulate(gi, StepTask(dof=dof), dt=dt).cost
             print(f"{dof} run {run_id} #{i} at dt={dt:g}: cost {c:.6f} (recorded {ri:.6f}), rel. error {abs(c - ri) / ri:.6e}")
