@@ -43,8 +43,10 @@ $(TEST_STAMP): $(CORE_STAMP)
 run: $(CORE_STAMP)
 	$(VENV)/bin/uuv-tune --plan paper-staged --optimizer gp-bo --seed 0 --out runs/
 
+# two pytest workers (pytest-xdist), one per core; a test file stays on one worker, so that its
+# module fixtures (the nevergrad probe, the quick grids) run once
 test: $(TEST_STAMP)
-	UUV_REQUIRE_EXTRAS=1 $(PY) -m pytest -q
+	UUV_REQUIRE_EXTRAS=1 $(PY) -m pytest -q -n 2 --dist loadfile
 
 bench: $(TEST_STAMP)
 	$(PY) -m benchmarks.studies.kernel_speed

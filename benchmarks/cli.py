@@ -1,9 +1,10 @@
 """``uuv-bench``: compare optimisers x plans x seeds, resumably, and write the report.
 
-``uuv-bench --optimizers default --plans paper-staged,paper-simultaneous --seeds 10 --workers 2
---out results/`` runs the grid (finished runs are skipped on a rerun), then writes
+``uuv-bench --optimizers default --plans paper-staged,paper-simultaneous,paper-simultaneous-progress
+--seeds 10 --workers 2 --out results/`` (the defaults) runs the grid (finished runs are skipped on a rerun), then writes
 ``results/summary.md``, CSV files and figures. ``uuv-bench report results/`` regenerates the
-report from the records alone. ``--quick`` runs small budgets and 2 seeds.
+report from the records alone. ``--quick`` runs small budgets and 2 seeds; ``--full-budget`` runs
+every stage to its budget, without threshold stops, for comparisons at equal evaluation counts.
 ``uuv-bench robustness --seeds 10 --optimizers tpe,cmaes --out results/`` runs the robustness
 table (:mod:`benchmarks.robustness`) into ``results/robustness/`` (resumably) and, when
 ``results/records/`` exists, rewrites the report, whose "Robustness" section shows it.
@@ -55,6 +56,9 @@ def _parse_run(argv: Sequence[str]) -> argparse.Namespace:
     p.add_argument("--quick", action="store_true", help="small budgets (x0.05) and 2 seeds: a few minutes")
     p.add_argument("--budget-scale", type=float, default=None, help="multiply every stage budget (default 1)")
     p.add_argument("--options", default=None, help="JSON object: optimizer name -> its options")
+    p.add_argument("--full-budget", action="store_true",
+                   help="no threshold stops: every stage runs to its budget, to compare plans at equal evaluation "
+                   "counts (the runs' plans are named <plan>-full-budget)")
     p.add_argument("--no-retry-failed", action="store_true", help="do not rerun runs recorded as failed")
     p.add_argument("--rerun-stale", action="store_true",
                    help="rerun runs whose records were made by other code (another source hash); their old "
@@ -164,7 +168,7 @@ def _check(args: argparse.Namespace, parser: argparse.ArgumentParser):
             client = connect_scheduler(args.scheduler)
         except ValueError as exc:
             parser.error(str(exc))
-    specs = make_grid(optimizers, plans, seeds, budget_scale=scale, options=options)
+    specs = make_grid(optimizers, plans, seeds, budget_scale=scale, options=options, full_budget=args.full_budget)
     return specs, store, client
 
 

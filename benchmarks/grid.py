@@ -36,7 +36,7 @@ DEFAULT_OPTIMIZERS = (
     "nevergrad:TwoPointsDE",
     "rl",
 )
-DEFAULT_PLANS = ("paper-staged", "paper-simultaneous")
+DEFAULT_PLANS = ("paper-staged", "paper-simultaneous", "paper-simultaneous-progress")
 
 
 def expand_optimizers(names: list[str]) -> list[str]:
@@ -77,6 +77,9 @@ class RunSpec:
         the key follows the plan's content, not its path: an edited file is a new run, and the same
         content in another file is the same one. None for a built-in plan; then it is left out of
         the key, which stays what it was before the field existed.
+    full_budget : bool
+        Run every stage to its budget, without threshold stops (:meth:`tuners.Plan.without_thresholds`;
+        the result's plan is then ``<plan>-full-budget``). Part of the key only when True.
 
     Only the types and ranges are checked here; whether the names exist is checked when the run
     starts (a record then says why it failed).
@@ -89,6 +92,7 @@ class RunSpec:
     options: dict[str, Any] = field(default_factory=dict)
     closing_cap_s: float = 300.0
     plan_digest: str | None = None
+    full_budget: bool = False
 
     def __post_init__(self) -> None:
         for name in ("optimizer", "plan"):
@@ -102,17 +106,21 @@ class RunSpec:
         check_real(self.closing_cap_s, "closing_cap_s", "RunSpec", low=0.0, low_open=True)
         if not isinstance(self.options, dict):
             raise TypeError(f"The 'options' parameter of RunSpec must be a dict. Got {self.options!r} instead.")
+        if not isinstance(self.full_budget, bool):
+            raise TypeError(f"The 'full_budget' parameter of RunSpec must be a bool. Got {self.full_budget!r} instead.")
         if self.plan_digest is not None and not isinstance(self.plan_digest, str):
             raise TypeError(f"The 'plan_digest' parameter of RunSpec must be a str or None. Got {self.plan_digest!r} instead.")
 
     def to_dict(self) -> dict[str, Any]:
-        """The spec as a record stores it: every field, ``plan_digest`` only when set.
+        """The spec as a record stores it: every field, ``plan_digest`` only when set, ``full_budget`` only when True.
 
-        Records of built-in plans (and their keys) are then the same as before the field existed.
+        Records of built-in plans (and their keys) are then the same as before those fields existed.
         """
         fields = asdict(self)
         if fields["plan_digest"] is None:
             del fields["plan_digest"]
+        if not fields["full_budget"]:
+            del fields["full_budget"]
         return fields
 
     @property
@@ -151,10 +159,12 @@ def make_grid(
     budget_scale: float = 1.0,
     options: dict[str, dict[str, Any]] | None = None,
     closing_cap_s: float = 300.0,
+    full_budget: bool = False,
 ) -> list[RunSpec]:
     """All runs of the grid, plans outermost (so the cheap staged runs finish first).
 
     A TOML plan is read now: its content's digest is part of each of its runs' specs (and keys).
+    ``full_budget`` runs every plan without its threshold stops (:class:`RunSpec`).
     """
     options = options or {}
     digests = {p: _digest_of(p) for p in plans}
@@ -167,6 +177,7 @@ def make_grid(
             options=dict(options.get(o, {})),
             closing_cap_s=closing_cap_s,
             plan_digest=digests[p],
+            full_budget=full_budget,
         )
         for p in plans
         for s in range(seeds)
@@ -212,6 +223,8 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
                              f"{plan_digest(plan)}, the run's {spec.plan_digest}); run uuv-bench again.")
         if spec.budget_scale != 1.0:
             plan = plan.with_budget_scale(spec.budget_scale, minimum=4)
+        if spec.full_budget:
+            plan = plan.without_thresholds()
         result = run_plan(
             plan, _resolve_optimizer(spec.optimizer), seed=spec.seed, options=spec.options, closing_cap_s=spec.closing_cap_s
         )

@@ -46,6 +46,7 @@ CSV_FILES = (
     "scores.csv",
     "winrate.csv",
     "runs.csv",
+    "square_plans.csv",
 )
 
 CAN_AND_CANNOT = """\
@@ -214,10 +215,17 @@ def _tag(plan: str) -> str:
 
 
 def grid_command(records: Sequence[dict[str, Any]], root: Path) -> str:
-    """The ``uuv-bench`` command that regenerates the grid these records came from."""
+    """The ``uuv-bench`` command that regenerates the grid these records came from.
+
+    Runs with and without ``--full-budget`` need a command each; they are joined by ``&&``.
+    """
     specs = [r["spec"] for r in records]
     if not specs:
         return f"uuv-bench report {shlex.quote(str(root))}"
+    full = [r for r in records if r["spec"].get("full_budget")]
+    if full and len(full) < len(records):
+        rest = [r for r in records if not r["spec"].get("full_budget")]
+        return grid_command(rest, root) + " && " + grid_command(full, root)
     opts = sorted({s["optimizer"] for s in specs},
                   key=lambda o: (DEFAULT_OPTIMIZERS.index(o) if o in DEFAULT_OPTIMIZERS else len(DEFAULT_OPTIMIZERS), o))
     names = {s["plan"] for s in specs}
@@ -232,6 +240,8 @@ def grid_command(records: Sequence[dict[str, Any]], root: Path) -> str:
         import json
 
         argv += ["--options", json.dumps(opt_sets, sort_keys=True, separators=(",", ":"))]
+    if full:
+        argv.append("--full-budget")
     return "uuv-bench " + shlex.join([*argv, "--out", str(root)])
 
 
@@ -271,10 +281,11 @@ def _sentences(comparison: T.Table, success: T.Table) -> list[str]:
     for r in rows:
         d = dict(zip(h, r))
         out.append(
-            f"* {d['optimizer']}: closing ln eTxIAE, staged median {d['staged median ln eTxIAE']} against "
-            f"simultaneous {d['simult. median ln eTxIAE']}; shift {d['shift (staged - simult.) [95% CI]']}; "
-            f"P(a staged run beats a simultaneous one) = {d['P(staged better) [95% CI]']}; "
-            f"Mann-Whitney U = {d['U']}, two-sided p = {d['p-value']} (n = {d['n staged']} and {d['n simult.']})."
+            f"* {d['optimizer']}, {d['staged plan']} against {d['other plan']} ({d['basis']}): ln eTxIAE, staged "
+            f"median {d['staged median ln eTxIAE']} against {d['other median ln eTxIAE']}; shift "
+            f"{d['shift (staged - other) [95% CI]']}; P(a staged run beats the other) = "
+            f"{d['P(staged better) [95% CI]']}; Mann-Whitney U = {d['U']}, two-sided p = {d['p-value']} "
+            f"(n = {d['n staged']} and {d['n other']})."
         )
     h, rows = success
     for r in rows:
@@ -335,6 +346,7 @@ def build_report(root: str | Path, *, figures: bool = True) -> Path:
     (dprof, pprof, times) = T.profile_tables(runs)
     problems, solvers, left_out = T.profile_problems(runs)
     comparison = T.plan_comparison_table(runs)
+    square = T.square_table(runs)
     opts, rate = T.winrate(runs)
     win = (["optimizer", *opts], [[o, *[f"{v:.3f}" for v in rate[i]]] for i, o in enumerate(opts)])
     run_rows = (
@@ -345,7 +357,7 @@ def build_report(root: str | Path, *, figures: bool = True) -> Path:
           r.tuned.log_cost if r.tuned else "", (r.provenance or {}).get("source_hash", "")] for r in runs],
     )
     tables = dict(zip(CSV_FILES, (perf, cost, targets, success, hits, anytime, dprof, pprof, comparison, scores, win,
-                                  run_rows)))
+                                  run_rows, square)))
     for name, (h, rows) in tables.items():
         _write_csv(root / name, h, rows)
 
@@ -395,9 +407,20 @@ def build_report(root: str | Path, *, figures: bool = True) -> Path:
         "",
         _table(*cost),
         "",
-        "## Staged against simultaneous (closing ln eTxIAE, rank-sum test at the plans' own budgets)",
+        "## Staged against simultaneous (ln eTxIAE, rank-sum test at the plans' own budgets and at equal counts)",
+        "",
+        "Own budgets: the closing flights of each plan as run, with its threshold stops. Equal counts (runs "
+        "made with `--full-budget`): the staged plan's 900 evaluations against the best gains of the "
+        f"simultaneous plan after the same {T.EQUAL_COUNT}; see `benchmarks.tables.plan_comparison_table`.",
         "",
         _table(*comparison),
+        "",
+        "## The square plans: completing gains, 6e21 and the closing (paper's cost; Wilson and bootstrap 95 %)",
+        "",
+        "Every figure is on the paper's eTxIAE, also for the plans whose optimiser was told the progress cost "
+        "(docs/objectives.md). Evaluation counts are censored at the budget (`>N`: not reached in half the runs).",
+        "",
+        _table(*square),
         "",
         "## Success rates per plan (Wilson 95 %)",
         "",

@@ -57,6 +57,11 @@ class StageRun:
         Cumulative simulation plus optimiser time after each evaluation, s, shape (n,).
     evals_to_target : int or None
         1-based evaluation at which the value first fell below the threshold (None: never).
+        A stage run without its threshold (``<plan>-full-budget``) is measured against the
+        threshold of the built-in plan it came from, so runs at full budget keep the figure.
+    evals_to_completion : int or None
+        Square stages: 1-based evaluation of the first gains that completed the square (None:
+        never, and always for step stages).
     """
 
     plan: str
@@ -71,6 +76,7 @@ class StageRun:
     values: np.ndarray
     time: np.ndarray
     evals_to_target: int | None
+    evals_to_completion: int | None = None
 
     @property
     def n(self) -> int:
@@ -95,8 +101,9 @@ class StageRun:
         log_scale = s.env_id == "UUVSquare"
         cost = np.array([e.cost for e in s.evaluations], float)
         values = np.array([e.log_cost for e in s.evaluations], float) if log_scale else cost
-        thr = s.cost_threshold
+        thr = s.cost_threshold if s.cost_threshold is not None else _source_threshold(plan, s.stage)
         hit = np.flatnonzero(cost < thr) if thr is not None else np.zeros(0, int)
+        done = np.flatnonzero([e.completed for e in s.evaluations]) if log_scale else np.zeros(0, int)
         return cls(
             plan=plan,
             optimizer=optimizer,
@@ -110,7 +117,22 @@ class StageRun:
             values=values,
             time=np.cumsum([e.sim_time_s + e.opt_time_s for e in s.evaluations]),
             evals_to_target=int(hit[0]) + 1 if len(hit) else None,
+            evals_to_completion=int(done[0]) + 1 if len(done) else None,
         )
+
+
+def _source_threshold(plan: str, stage: str) -> float | None:
+    """The threshold of ``stage`` in the built-in plan a ``<plan>-full-budget`` run came from (else None)."""
+    from tuners.plan_model import FULL_BUDGET_SUFFIX
+    from tuners.plans import PLANS
+
+    base = plan[: -len(FULL_BUDGET_SUFFIX)] if plan.endswith(FULL_BUDGET_SUFFIX) else None
+    if base is None or base not in PLANS:
+        return None
+    try:
+        return PLANS[base].stage(stage).cost_threshold
+    except KeyError:
+        return None
 
 
 @dataclass(frozen=True, kw_only=True)

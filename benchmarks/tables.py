@@ -41,6 +41,8 @@ __all__ = [
     "profile_problems",
     "profile_tables",
     "plan_comparison_table",
+    "square_table",
+    "EQUAL_COUNT",
     "robustness_table",
     "markdown_table",
     "ANYTIME_COUNTS",
@@ -56,6 +58,8 @@ ANYTIME_COUNTS = (10, 25, 50, 100, 200, 500, 1000)
 PROFILE_ALPHAS = (1, 2, 5, 10, 25, 50)
 #: Performance ratios at which the performance profiles are tabled.
 PROFILE_RATIOS = (1, 2, 4, 8, 16)
+#: The evaluation count of the equal-budget comparison: the staged plan's whole budget.
+EQUAL_COUNT = 900
 #: Stage groups of the paper-staged plan whose MATLAB hit counts the paper reports.
 _GROUPS = {"attitude": (STAGED, ("roll", "pitch", "yaw")), "position": (STAGED, ("x", "y", "z")),
            "square": (SIMULTANEOUS, ("square",))}
@@ -342,35 +346,117 @@ def profile_tables(runs: list[Run]) -> tuple[Table, Table, dict[float, np.ndarra
 
 
 # ---------------------------------------------------------------------------------- staged against simultaneous
-def plan_comparison_table(runs: list[Run]) -> Table:
-    """Staged against simultaneous per optimiser, at the plans' own budgets (900 against 1000).
+def _square_plans(runs: list[Run]) -> list[str]:
+    """Plans present whose stages are one square stage (the simultaneous plans and their variants)."""
+    return [p for p in plans_of(runs)
+            if {st.env_id for r in runs if r.plan == p for st in r.stages} == {"UUVSquare"}]
 
-    The test: closing ln eTxIAE (the square flown with the final 18 gains, lower is better),
-    Wilcoxon-Mann-Whitney two-sided, with the probability that a staged run beats a
-    simultaneous one and the shift of medians, each with a seeded bootstrap 95 % interval.
-    The staged plan has the smaller budget, so a staged win is not an artefact of budget;
-    a simultaneous win would show. Evaluations used and wall time are given as medians only:
-    every run's evaluations are capped by its plan's budget, so comparing them cannot find
-    that the plan with the smaller budget uses more.
+
+def _closing_values(runs: list[Run]) -> list[float]:
+    return [r.tuned.log_cost for r in runs if r.tuned is not None]
+
+
+def _at_count(runs: list[Run], k: int) -> list[float]:
+    """The paper's ln eTxIAE of each square run's best gains after ``k`` evaluations (its last best if it stopped)."""
+    return [float(best_so_far_at(r.stages[0].curve, k, r.stages[0].budget)) for r in runs if r.stages[0].n]
+
+
+def _comparison_row(opt: str, a_label: str, b_label: str, a: list[float], b: list[float],
+                    a_runs: list[Run], b_runs: list[Run], basis: str) -> list[Any]:
+    t = rank_sum(a, b)
+    return [
+        opt, a_label, b_label, basis, t.n_a, t.n_b, f"{t.median_a:.2f}", f"{t.median_b:.2f}",
+        f"{t.shift:.2f} {_ci(*t.shift_ci, '{:.2f}')}",
+        f"{t.a_better:.2f} {_ci(*t.a_better_ci, '{:.2f}')}",
+        f"{t.u:g}", f"{t.p_value:.3g}",
+        f"{np.median([r.n for r in a_runs]):.0f} / {np.median([r.n for r in b_runs]):.0f}",
+        f"{np.median([r.wall for r in a_runs]):.1f} / {np.median([r.wall for r in b_runs]):.1f}",
+    ]
+
+
+def plan_comparison_table(runs: list[Run]) -> Table:
+    """The staged plan against each simultaneous plan present, per optimiser: the rank-sum test on ln eTxIAE.
+
+    Two bases:
+
+    * **own budgets**: ``paper-staged`` (900 evaluations, thresholds) against each square plan
+      with its threshold (1000, ``paper-simultaneous`` and ``paper-simultaneous-progress``): the
+      closing ln eTxIAE of the final 18 gains (the square flown with a 300 s cap). The staged plan
+      has the smaller budget, so a staged win is not an artefact of budget; a simultaneous win
+      would show.
+    * **equal counts** (when ``--full-budget`` runs are present): ``paper-staged-full-budget``
+      (all 900 evaluations) against each square plan's full-budget runs after the same
+      :data:`EQUAL_COUNT` = 900 evaluations: the paper's ln eTxIAE of the best gains found by
+      then. A square completed within the 100 s tuning cap has the same eTxIAE as its closing
+      flight (the episode ends at completion), so the two are on the same scale; an unfinished
+      square's 100 s value (about 100 or more) is below its closing value, which favours the
+      simultaneous plan, never the staged one.
+
+    Each row: Wilcoxon-Mann-Whitney two-sided, the probability that a staged run beats the other
+    and the shift of medians, each with a seeded bootstrap 95 % interval. Evaluations used and
+    wall time are medians only: every run's evaluations are capped by its plan's budget.
     """
-    header = ["optimizer", "n staged", "n simult.", "staged median ln eTxIAE", "simult. median ln eTxIAE",
-              "shift (staged - simult.) [95% CI]", "P(staged better) [95% CI]", "U", "p-value",
-              "evaluations used (median staged / simult.)", "wall [s] (median staged / simult.)"]
+    from tuners.plan_model import FULL_BUDGET_SUFFIX
+
+    header = ["optimizer", "staged plan", "other plan", "basis", "n staged", "n other",
+              "staged median ln eTxIAE", "other median ln eTxIAE", "shift (staged - other) [95% CI]",
+              "P(staged better) [95% CI]", "U", "p-value", "evaluations used (median staged / other)",
+              "wall [s] (median staged / other)"]
     rows = []
+    squares = _square_plans(runs)
+    full_staged = STAGED + FULL_BUDGET_SUFFIX
     for opt in optimizers_of(runs):
-        a_runs = [r for r in runs if r.optimizer == opt and r.plan == STAGED and r.tuned is not None]
-        b_runs = [r for r in runs if r.optimizer == opt and r.plan == SIMULTANEOUS and r.tuned is not None]
-        if not a_runs or not b_runs:
-            continue
-        t = rank_sum([r.tuned.log_cost for r in a_runs], [r.tuned.log_cost for r in b_runs])
-        rows.append([
-            opt, t.n_a, t.n_b, f"{t.median_a:.2f}", f"{t.median_b:.2f}",
-            f"{t.shift:.2f} {_ci(*t.shift_ci, '{:.2f}')}",
-            f"{t.a_better:.2f} {_ci(*t.a_better_ci, '{:.2f}')}",
-            f"{t.u:g}", f"{t.p_value:.3g}",
-            f"{np.median([r.n for r in a_runs]):.0f} / {np.median([r.n for r in b_runs]):.0f}",
-            f"{np.median([r.wall for r in a_runs]):.1f} / {np.median([r.wall for r in b_runs]):.1f}",
-        ])
+        mine = [r for r in runs if r.optimizer == opt]
+        staged = [r for r in mine if r.plan == STAGED and r.tuned is not None]
+        staged_full = [r for r in mine if r.plan == full_staged and r.tuned is not None]
+        for sq in squares:
+            other = [r for r in mine if r.plan == sq]
+            if sq.endswith(FULL_BUDGET_SUFFIX):
+                if staged_full and other:
+                    rows.append(_comparison_row(opt, full_staged, sq, _closing_values(staged_full),
+                                                _at_count(other, EQUAL_COUNT), staged_full, other,
+                                                f"equal counts ({EQUAL_COUNT} evaluations)"))
+            else:
+                other = [r for r in other if r.tuned is not None]
+                if staged and other:
+                    rows.append(_comparison_row(opt, STAGED, sq, _closing_values(staged), _closing_values(other),
+                                                staged, other, "own budgets (closing flight)"))
+    return header, rows
+
+
+def square_table(runs: list[Run]) -> Table:
+    """Per square plan x optimiser: the 6e21 rate, evaluations to the first completing gains and to 6e21, the closing.
+
+    Rates carry Wilson 95 % intervals; evaluation counts are censored at the budget (a run that
+    never got there needs more than the budget) with a seeded bootstrap 95 % interval of the
+    median; the closing ln eTxIAE is the median over runs with a bootstrap interval. Every figure
+    is on the paper's cost, whatever the optimiser was told.
+    """
+    header = ["plan", "optimizer", "runs", "completed a square [95% CI]", "median evals to first completion [95% CI]",
+              "6e21 reached [95% CI]", "median evals to 6e21 [95% CI]", "closing median ln eTxIAE [95% CI]"]
+    rows = []
+    for plan in _square_plans(runs):
+        for opt in optimizers_of(runs):
+            sel = [r for r in runs if r.plan == plan and r.optimizer == opt]
+            if not sel:
+                continue
+            sts = [r.stages[0] for r in sel]
+            budget = max(st.budget for st in sts)
+            first = [st.evals_to_completion for st in sts]
+            hit = [st.evals_to_target for st in sts]
+            closing = np.array(_closing_values(sel))
+            cells = []
+            for counts in (first, hit):
+                k = sum(c is not None for c in counts)
+                lo, hi = censored_median_interval(counts)
+                cells += [_rate(k, len(counts)),
+                          f"{_num(censored_median(counts), '{:.0f}', budget)} {_ci(lo, hi, '{:.0f}', budget)}"]
+            if closing.size:
+                lo, hi = bootstrap_interval(closing, lambda v: np.median(v, axis=1))
+                close = f"{np.median(closing):.2f} {_ci(lo, hi, '{:.2f}')}"
+            else:
+                close = "-"
+            rows.append([plan, opt, len(sel), *cells, close])
     return header, rows
 
 

@@ -4,6 +4,11 @@
   roll, pitch and yaw steps at 200 evaluations each with every other gain at zero, then the x, y
   and z steps at 100 each with the tuned attitude gains and the other position loops at zero;
   and all 18 gains on the square path, 1000 evaluations.
+* ``paper-simultaneous-progress``: the paper's simultaneous plan (budget 1000, threshold 6e21
+  on the paper's eTxIAE) with the optimiser told the square's progress cost
+  (:mod:`uuv_envs.progress`, docs/objectives.md) instead of eTxIAE; its records, threshold stop
+  and best gains use the paper's cost. ``paper-simultaneous-progress-robust`` is its twin on the
+  robust training set.
 * ``paper-staged-robust`` and ``paper-simultaneous-robust``: the same stages on a training
   scenario set with a CVaR cost (:func:`paper_staged_robust`, :func:`square_robust`); the
   ``env_kwargs`` carry the serialisable ``{"name", "n", "seed"}`` form, so that a plan, its TOML
@@ -28,7 +33,7 @@ from importlib.resources import files
 from typing import Any
 
 from tuners.local_box import AROUND, LocalBox
-from tuners.paper import PATH_THRESHOLD, SIMULTANEOUS, STAGED, STEP_THRESHOLDS
+from tuners.paper import PATH_THRESHOLD, SIMULTANEOUS, SIMULTANEOUS_PROGRESS, STAGED, STEP_THRESHOLDS
 from tuners.plan_model import Plan, Stage
 from tuners.plan_toml import is_plan_path, load_plan, plan_from_dict
 from uuv_envs.scenarios import SET_NAMES, parse_aggregate
@@ -43,6 +48,8 @@ __all__ = [
     "ROBUST_SQUARE",
     "paper_staged",
     "paper_simultaneous",
+    "paper_simultaneous_progress",
+    "ROBUST_SQUARE_PROGRESS",
     "paper_staged_robust",
     "square_robust",
     "get_plan",
@@ -75,6 +82,15 @@ def paper_simultaneous() -> Plan:
         name=SIMULTANEOUS,
         stages=(Stage(name="square", env_id="UUVSquare", max_evaluations=1000, cost_threshold=PATH_THRESHOLD),),
     )
+
+
+def paper_simultaneous_progress() -> Plan:
+    """``paper-simultaneous-progress``: ``paper-simultaneous`` with the optimiser told the progress cost.
+
+    The threshold (6e21) and every recorded figure stay on the paper's eTxIAE (:mod:`tuners.loop`).
+    """
+    square = replace(paper_simultaneous().stages[0], env_kwargs={"objective": "progress"})
+    return Plan(name=SIMULTANEOUS_PROGRESS, stages=(square,))
 
 
 #: Name of the paper's stages with boxes around the model-based gains.
@@ -146,6 +162,7 @@ class _PlanRegistry(MutableMapping):
 
 ROBUST_STAGED = "paper-staged-robust"
 ROBUST_SQUARE = "paper-simultaneous-robust"
+ROBUST_SQUARE_PROGRESS = "paper-simultaneous-progress-robust"
 
 
 def _scenario_kwargs(scenarios: str, n: int, seed: int, aggregate: str, owner: str) -> dict[str, Any]:
@@ -204,6 +221,10 @@ PLANS[STAGED] = paper_staged()
 PLANS[SIMULTANEOUS] = paper_simultaneous()
 PLANS[ROBUST_STAGED] = paper_staged_robust()
 PLANS[ROBUST_SQUARE] = square_robust()
+PLANS[SIMULTANEOUS_PROGRESS] = paper_simultaneous_progress()
+PLANS[ROBUST_SQUARE_PROGRESS] = _robust(
+    paper_simultaneous_progress(), ROBUST_SQUARE_PROGRESS, _scenario_kwargs("all", 16, 0, "cvar:0.9", "catalogue"), True
+)
 PLANS.register_lazy(STAGED_LOCAL, _paper_staged_local)
 PLANS.register_lazy(PROPOSED, _proposed)
 

@@ -222,6 +222,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("runs"), help="output folder (default runs/)")
     parser.add_argument("--workers", type=int, default=1, help="processes for independent stages (default 1)")
     parser.add_argument("--budget-scale", type=float, default=1.0, help="multiply every stage budget (quick runs)")
+    parser.add_argument("--full-budget", action="store_true",
+                        help="no threshold stops: every stage runs to its budget (the plan is named <plan>-full-budget)")
     parser.add_argument("--options", default=None, help="backend options as JSON, e.g. '{\"transform\": \"log\"}'")
     parser.add_argument("--closing-cap", type=float, default=300.0, help="cap of the closing square run, s")
     parser.add_argument("--closing-scenarios", default=None, metavar="NAME",
@@ -249,6 +251,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         _check_closing_cap(args.closing_cap)
         if args.budget_scale != 1.0:
             plan = plan.with_budget_scale(args.budget_scale)
+        if args.full_budget:
+            loaded, plan = loaded.without_thresholds(), plan.without_thresholds()
         heldout = _heldout(args)
         check_options(optimizer, options)
         check_plan(plan)

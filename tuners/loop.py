@@ -161,7 +161,8 @@ def drive(
     """Evaluate the stage's initial points (told by ``observe``), then ask and tell until the budget or the threshold.
 
     The budget is met exactly; with a ``threshold`` the run stops at the first evaluation whose
-    cost is strictly below it (that batch is cut after it, and only that much is told). Every
+    task cost (the paper's, ``EpisodeBatch.task_cost``, whatever objective the optimiser is
+    told) is strictly below it (that batch is cut after it, and only that much is told). Every
     evaluation goes to ``tally.evaluations`` as ``row(...)`` builds it.
     """
     budget = ctx.budget
@@ -173,7 +174,7 @@ def drive(
         cut, hit = len(u), False
         if threshold is not None:
             for i in range(len(u)):
-                if batch.cost[i] < threshold:
+                if batch.task_cost[i] < threshold:
                     cut, hit = i + 1, True
                     break
         t0 = time.perf_counter()
@@ -184,7 +185,7 @@ def drive(
             index = len(tally.evaluations)
             tally.evaluations.append(row(index, x[i], batch, i, batch.wall_time_s / cut, (ask_time + t_tell) / cut))
             if batch.cost.ndim == 1:
-                tally.best = min(tally.best, float(batch.cost[i]))
+                tally.best = min(tally.best, float(batch.task_cost[i]))
         if bar is not None:
             bar.update(cut)
             bar.set_postfix(best=f"{tally.best:.4g}", refresh=False)
@@ -209,15 +210,19 @@ def drive(
 
 
 def _evaluation(index: int, x: np.ndarray, batch: EpisodeBatch, i: int, sim_s: float, opt_s: float) -> Evaluation:
+    """The record of row ``i``: the task's cost, and the objective's when the optimiser saw another."""
+    own = batch.task_cost is batch.cost
     return Evaluation(
         index=index,
         gains=tuple(float(v) for v in x),
-        cost=float(batch.cost[i]),
-        log_cost=float(batch.log_cost[i]),
+        cost=float(batch.task_cost[i]),
+        log_cost=float(batch.task_log_cost[i]),
         crashed=bool(batch.crashed[i]),
         completed=bool(batch.completed[i]),
         sim_time_s=sim_s,
         opt_time_s=opt_s,
+        objective_cost=None if own else float(batch.cost[i]),
+        objective_log_cost=None if own else float(batch.log_cost[i]),
     )
 
 

@@ -11,6 +11,7 @@ from types import MappingProxyType
 __all__ = [
     "STAGED",
     "SIMULTANEOUS",
+    "SIMULTANEOUS_PROGRESS",
     "STEP_THRESHOLDS",
     "PATH_THRESHOLD",
     "REPORTED",
@@ -20,6 +21,8 @@ __all__ = [
 
 STAGED = "paper-staged"
 SIMULTANEOUS = "paper-simultaneous"
+#: The simultaneous plan with the square's progress cost told to the optimiser (tuners.catalogue).
+SIMULTANEOUS_PROGRESS = "paper-simultaneous-progress"
 
 #: docs/model.md section 4.4: cost thresholds of the step stages (IAE, m s or deg s), per DOF.
 STEP_THRESHOLDS = MappingProxyType({"x": 3.82, "y": 3.71, "z": 3.31, "roll": 2.14, "pitch": 2.67, "yaw": 2.54})

@@ -26,7 +26,7 @@ from uuv_envs.envs import ENV_IDS, UUVSquareEnv, UUVStepEnv
 from uuv_envs.gains import DOFS, loop_slots, search_box
 from uuv_envs.validation import did_you_mean
 
-__all__ = ["Stage", "Plan", "check_plan"]
+__all__ = ["Stage", "Plan", "check_plan", "FULL_BUDGET_SUFFIX"]
 
 #: ``env_kwargs`` a stage may not set: the environment id and the stage's own fields set them.
 _SET_BY_STAGE = {
@@ -287,6 +287,20 @@ class Plan:
             return min(n, st.max_evaluations) if scale <= 1 else n
 
         return Plan(name=self.name, stages=tuple(replace(s, max_evaluations=scaled(s)) for s in self.stages))
+
+    def without_thresholds(self) -> Plan:
+        """A copy that runs every stage to its full budget: no threshold stops, named ``<name>-full-budget``.
+
+        Plans are compared at equal evaluation counts this way. The new name keeps the runs apart
+        from the plan's own in run folders, records and reports. The thresholds stay known to
+        the report through the plan it came from; the copy's stages only lose their stop.
+        """
+        name = self.name if self.name.endswith(FULL_BUDGET_SUFFIX) else self.name + FULL_BUDGET_SUFFIX
+        return Plan(name=name, stages=tuple(replace(s, cost_threshold=None) for s in self.stages))
+
+
+#: Suffix of the name of a plan run at its full budget (:meth:`Plan.without_thresholds`).
+FULL_BUDGET_SUFFIX = "-full-budget"
 
 
 def check_plan(plan: Plan) -> None:

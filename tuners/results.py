@@ -33,10 +33,15 @@ class Evaluation:
     gains : tuple of float
         The tuned gains, physical units (order of the stage's loops, kp, ki, kd each).
     cost, log_cost : float
-        The stage's cost and its natural log (crash penalty if ``crashed``).
+        The task's own cost (the paper's IAE or eTxIAE, or its aggregate over the stage's
+        scenarios) and its natural log (crash penalty if ``crashed``). Thresholds, the best
+        gains and every reported figure use it.
     crashed, completed : bool
     sim_time_s, opt_time_s : float
         Simulation and optimiser wall time attributed to this evaluation, s.
+    objective_cost, objective_log_cost : float or None
+        The cost the optimiser was told, when the stage tunes on another objective (e.g. the
+        square's ``"progress"``); None when it is the paper's (then it is ``cost``).
     """
 
     index: int
@@ -47,6 +52,31 @@ class Evaluation:
     completed: bool
     sim_time_s: float
     opt_time_s: float
+    objective_cost: float | None = None
+    objective_log_cost: float | None = None
+
+    @property
+    def seen_log_cost(self) -> float:
+        """The log cost the optimiser was told: ``objective_log_cost``, else ``log_cost``."""
+        return self.log_cost if self.objective_log_cost is None else self.objective_log_cost
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able fields; the objective's pair only when the stage has one (paper records unchanged)."""
+        d = {**asdict(self), "cost": json_number(self.cost), "log_cost": json_number(self.log_cost)}
+        if self.objective_cost is None:
+            del d["objective_cost"], d["objective_log_cost"]
+        else:
+            d["objective_cost"] = json_number(self.objective_cost)
+            d["objective_log_cost"] = json_number(self.objective_log_cost)
+        return d
+
+    @classmethod
+    def from_dict(cls, e: Mapping[str, Any]) -> Evaluation:
+        kw = {**e, "gains": tuple(e["gains"]), "cost": _unnum(e["cost"]), "log_cost": _unnum(e["log_cost"])}
+        for k in ("objective_cost", "objective_log_cost"):
+            if kw.get(k) is not None:
+                kw[k] = _unnum(kw[k])
+        return cls(**kw)
 
 
 @dataclass(frozen=True)
@@ -87,17 +117,12 @@ class StageResult:
         d["n_evaluations"] = self.n_evaluations
         for k in ("best_cost", "best_log_cost"):
             d[k] = json_number(d[k])
-        d["evaluations"] = [
-            {**asdict(e), "cost": json_number(e.cost), "log_cost": json_number(e.log_cost)} for e in self.evaluations
-        ]
+        d["evaluations"] = [e.to_dict() for e in self.evaluations]
         return d
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> StageResult:
-        evs = tuple(
-            Evaluation(**{**e, "gains": tuple(e["gains"]), "cost": _unnum(e["cost"]), "log_cost": _unnum(e["log_cost"])})
-            for e in d["evaluations"]
-        )
+        evs = tuple(Evaluation.from_dict(e) for e in d["evaluations"])
         kw = {f.name: d[f.name] for f in fields(cls) if f.name != "evaluations"}
         kw.update(
             evaluations=evs,

@@ -30,6 +30,7 @@ INFO_FIELDS: dict[str, str] = {
     "ise": "ise",
     "itae": "itae",
     "waypoints_reached": "waypoints_reached",
+    "waypoint_distance": "waypoint_distance",
     "switch_times": "switch_times_s",
 }
 #: ``info`` key -> attribute of :class:`StepMetrics`, for step tasks.
@@ -138,6 +139,10 @@ class Episode:
         Integral of time times the (weighted) absolute tracking error, m s^2 or deg s^2.
     waypoints_reached : int
         Number of waypoints reached (square; 0 for steps).
+    waypoint_distance : float
+        Square, not completed: the closest the vehicle came to the waypoint it was heading for
+        at the end (the weighted 6-D distance of the switching rule, m and deg mixed,
+        docs/model.md section 7.4). 0 for a completed square and for steps.
     switch_times_s : tuple of float
         When each waypoint was reached (square), s.
     step_metrics : StepMetrics or None
@@ -160,6 +165,7 @@ class Episode:
     ise: float
     itae: float
     waypoints_reached: int
+    waypoint_distance: float
     switch_times_s: tuple[float, ...]
     step_metrics: StepMetrics | None
     trail: Trail | None = None
@@ -191,6 +197,11 @@ class EpisodeBatch:
     (n_wp = 0 for steps), ``step_metrics`` maps each step-metric ``info`` key
     (:data:`STEP_METRIC_FIELDS`: ``overshoot``, ``rise_time``, ...) to an array (None for the
     square), and ``wall_time_s`` is the time of the whole batch call.
+
+    ``task_cost`` and ``task_log_cost`` are the task's own cost (the paper's IAE or eTxIAE, or
+    its aggregate over scenarios) when ``cost`` holds another objective; they default to
+    ``cost`` and ``log_cost``, and :func:`dataclasses.replace` of the costs keeps them, so a
+    batch always carries the paper's cost of its episodes.
     """
 
     cost: np.ndarray
@@ -204,9 +215,18 @@ class EpisodeBatch:
     ise: np.ndarray
     itae: np.ndarray
     waypoints_reached: np.ndarray
+    waypoint_distance: np.ndarray
     switch_times_s: np.ndarray
     step_metrics: dict[str, np.ndarray] | None
     wall_time_s: float = 0.0
+    task_cost: np.ndarray | None = None
+    task_log_cost: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.task_cost is None:
+            object.__setattr__(self, "task_cost", self.cost)
+        if self.task_log_cost is None:
+            object.__setattr__(self, "task_log_cost", self.log_cost)
 
     def __len__(self) -> int:
         return self.cost.shape[0]
@@ -230,6 +250,7 @@ class EpisodeBatch:
             ise=out[:, L.O_ISE].copy(),
             itae=out[:, L.O_ITAE].copy(),
             waypoints_reached=np.zeros(m, dtype=int) if step else out[:, L.O_N_WP].astype(int),
+            waypoint_distance=np.zeros(m) if step else out[:, L.O_WP_DIST].copy(),
             switch_times_s=np.zeros((m, 0)) if step else switch.copy(),
             step_metrics={k: out[:, _METRIC_SLOTS[a]].copy() for k, a in STEP_METRIC_FIELDS.items()} if step else None,
             wall_time_s=wall_time_s,
@@ -253,6 +274,7 @@ class EpisodeBatch:
             ise=float(self.ise[i]),
             itae=float(self.itae[i]),
             waypoints_reached=int(self.waypoints_reached[i]),
+            waypoint_distance=float(self.waypoint_distance[i]),
             switch_times_s=tuple(float(s) for s in self.switch_times_s[i]),
             step_metrics=metrics,
             trail=trail,

@@ -12,6 +12,11 @@ Terms (all computed by the kernel in the same episode; units in brackets):
 
 ``"effort"`` and ``"energy"`` are the same term and both names work on both tasks.
 
+The square also has the objective ``"progress"`` (:mod:`uuv_envs.progress`): the paper's
+eTxIAE for a completed square, and for an unfinished one a finite cost above every completed
+one, ranked by how far along the path the vehicle got (docs/objectives.md). It is a whole
+objective, not a term: it takes no weight and mixes with nothing.
+
 An objective is a name (``"itae"``: that term with weight 1), the preset ``"path-iae+time"``
 (path IAE plus 1 per second of completion time), or a mapping of terms to weights (``{"iae": 1,
 "overshoot": 0.1}``), the weighted sum of the terms. A crashed episode (the kernel stops it)
@@ -32,15 +37,18 @@ import numpy as np
 from uuv_envs.episode import EpisodeBatch
 from uuv_envs.kernel import crash_penalty
 from uuv_envs.params import PlantConfig
+from uuv_envs.progress import progress_log_cost
 from uuv_envs.tasks import StepTask, Task
 from uuv_envs.validation import check_real, did_you_mean
 
-__all__ = ["Objective", "as_objective", "STEP_TERMS", "SQUARE_TERMS", "PRESETS"]
+__all__ = ["Objective", "as_objective", "STEP_TERMS", "SQUARE_TERMS", "PRESETS", "PROGRESS"]
 
 STEP_TERMS: tuple[str, ...] = ("iae", "ise", "itae", "overshoot", "settling-time", "effort", "energy")
 SQUARE_TERMS: tuple[str, ...] = ("etxiae", "path-iae", "completion-time", "energy", "effort")
 #: Named objectives beyond the single terms.
 PRESETS: dict[str, dict[str, float]] = {"path-iae+time": {"path-iae": 1.0, "completion-time": 1.0}}
+#: The square's progress objective (:mod:`uuv_envs.progress`), a whole objective of its own.
+PROGRESS = "progress"
 
 
 @dataclass(frozen=True)
@@ -62,6 +70,11 @@ class Objective:
     def native(self) -> bool:
         """True if this is the task's own cost with weight 1 (the paper's objective)."""
         return self.weights == ((("iae" if self.step else "etxiae"), 1.0),)
+
+    @property
+    def progress(self) -> bool:
+        """True for the square's progress objective (:mod:`uuv_envs.progress`)."""
+        return self.weights == ((PROGRESS, 1.0),)
 
     @property
     def label(self) -> str:
@@ -114,6 +127,11 @@ class Objective:
         """
         if self.native:
             return batch.cost.copy(), batch.log_cost.copy()
+        if self.progress:
+            log_cost = progress_log_cost(batch, task, plant)
+            with np.errstate(over="ignore"):
+                cost = np.where(batch.completed & ~np.asarray(batch.crashed), batch.cost, np.exp(log_cost))
+            return cost, log_cost
         terms = self.terms(batch, task, plant)
         rest = np.zeros(len(batch))
         log_ex = None
@@ -156,12 +174,14 @@ def as_objective(value: object, task: Task, owner: str = "objective") -> Objecti
                              f"this is a {kind} task.")
         return value
     if isinstance(value, str):
+        if value == PROGRESS and not step:
+            return Objective(weights=((PROGRESS, 1.0),), step=False)
         if value in terms:
             return Objective(weights=((value, 1.0),), step=step)
         if not step and value in PRESETS:
             return as_objective(PRESETS[value], task, owner)
-        names = terms + (() if step else tuple(PRESETS))
-        other = SQUARE_TERMS if step else STEP_TERMS
+        names = terms + (() if step else (*PRESETS, PROGRESS))
+        other = (*SQUARE_TERMS, PROGRESS) if step else STEP_TERMS
         hint = f" {value!r} is an objective of the {'square' if step else 'step'} task." if value in other else ""
         raise ValueError(
             f"The 'objective' parameter of {owner} must be one of {', '.join(map(repr, names))} for a {kind} task, "
@@ -172,6 +192,11 @@ def as_objective(value: object, task: Task, owner: str = "objective") -> Objecti
             raise ValueError(f"The 'objective' parameter of {owner} must hold at least one term. Got {{}} instead.")
         weights = []
         for term, w in value.items():
+            if term == PROGRESS and not step:
+                raise ValueError(
+                    f"The 'objective' parameter of {owner} holds {PROGRESS!r} among weighted terms; {PROGRESS!r} is a "
+                    f"whole objective that mixes with nothing: pass objective={PROGRESS!r} alone."
+                )
             if term not in terms:
                 raise ValueError(
                     f"The 'objective' parameter of {owner} holds the unknown {kind}-task term {term!r}; the terms are "

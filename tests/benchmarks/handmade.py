@@ -37,13 +37,19 @@ def _closing(label, log_cost, completed, t):
                              completion_time_s=t if completed else math.inf, crashed=False, cap_s=300.0)
 
 
-def make_record(plan, optimizer, seed, stage_costs, tuned, completed=None):
-    """A finished record; ``completed`` (one bool per stage cost, default all True) flags the evaluations."""
+def make_record(plan, optimizer, seed, stage_costs, tuned, completed=None, *, budget=3, threshold=True):
+    """A finished record; ``completed`` (one bool per stage cost, default all True) flags the evaluations.
+
+    A plan named ``paper-staged...`` has one roll stage, any other one square stage; ``threshold=False``
+    leaves the stage without its threshold (a ``--full-budget`` run).
+    """
     spec = RunSpec(optimizer=optimizer, plan=plan, seed=seed, budget_scale=0.05)
-    if plan == STAGED:
-        stages = (_stage("roll", "UUVStep-roll", stage_costs, 2.14, 3, optimizer, seed, completed),)
+    if plan.startswith(STAGED):
+        stages = (_stage("roll", "UUVStep-roll", stage_costs, 2.14 if threshold else None, budget, optimizer, seed,
+                         completed),)
     else:
-        stages = (_stage("square", "UUVSquare", stage_costs, 6e21, 3, optimizer, seed, completed),)
+        stages = (_stage("square", "UUVSquare", stage_costs, 6e21 if threshold else None, budget, optimizer, seed,
+                         completed),)
     res = PlanResult(plan=plan, optimizer=optimizer, seed=seed, stages=stages, final_gains=(0.0,) * 18,
                      closing=(_closing("tuned", *tuned), _closing("manual", 157.0, True, 158.9)),
                      wall_time_s=float(sum(len(s.evaluations) for s in stages)) + 0.5, options={})

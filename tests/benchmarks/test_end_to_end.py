@@ -119,8 +119,8 @@ def test_quick_grid_local_pool_report_tables(quick_pool):
         staged, simult = closing(r["optimizer"], "paper-staged"), closing(r["optimizer"], "paper-simultaneous")
         expected = mannwhitneyu(staged, simult, alternative="two-sided").pvalue
         assert float(r["p-value"]) == pytest.approx(expected, rel=0.01, abs=1e-3)  # as printed (3 significant digits)
-        assert (r["n staged"], r["n simult."]) == ("2", "2")
-        assert r["evaluations used (median staged / simult.)"] == "45 / 50"
+        assert (r["n staged"], r["n other"]) == ("2", "2")
+        assert r["evaluations used (median staged / other)"] == "45 / 50"
 
     targets = read_csv(root / "targets.csv")
     stages = {"paper-staged": 6, "paper-simultaneous": 1}

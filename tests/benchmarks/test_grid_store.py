@@ -52,6 +52,7 @@ def test_key_differs_when_any_field_differs():
         "options": {"x": 2},
         "closing_cap_s": 100.0,
         "plan_digest": "0123456789ab",
+        "full_budget": True,
     }
     assert set(variants) == {f.name for f in dataclasses.fields(RunSpec)}, "a field of RunSpec is not covered"
     keys = {base.key}

@@ -161,11 +161,51 @@ def test_plan_comparison_rank_sum_on_closing_cost(runs):
     t = {r["optimizer"]: r for r in _rows(T.plan_comparison_table(runs))}
     # cmaes: staged [70, 80] all below simultaneous [110, 130]: exact two-sided p = 2 / C(4, 2)
     c = t["cmaes"]
-    assert (c["U"], c["staged median ln eTxIAE"], c["simult. median ln eTxIAE"]) == ("0", "75.00", "120.00")
+    assert (c["U"], c["staged median ln eTxIAE"], c["other median ln eTxIAE"]) == ("0", "75.00", "120.00")
+    assert (c["staged plan"], c["other plan"]) == (STAGED, SIMULT)
     assert float(c["p-value"]) == pytest.approx(2 / 6, abs=1e-3)
     assert c["P(staged better) [95% CI]"].startswith("1.00 ")
-    assert c["shift (staged - simult.) [95% CI]"].startswith("-45.00 ")
+    assert c["shift (staged - other) [95% CI]"].startswith("-45.00 ")
     # random: staged [60, 120] against [90, 100]: half the pairs each way
     r = t["random"]
     assert r["P(staged better) [95% CI]"].startswith("0.50 ") and float(r["p-value"]) == pytest.approx(1.0)
-    assert r["evaluations used (median staged / simult.)"] == "3 / 2"
+    assert r["evaluations used (median staged / other)"] == "3 / 2"
+
+
+PROGRESS = "paper-simultaneous-progress"
+
+
+def test_square_table_counts_first_completion_and_6e21_on_the_papers_cost():
+    recs = [
+        # completes at the 2nd evaluation, below 6e21 (ln 50.2) at the 3rd
+        make_record(PROGRESS, "bo", 0, [E(110), E(60), E(40)], (40.0, True, 38.0), [False, True, True]),
+        # never completes
+        make_record(PROGRESS, "bo", 1, [E(105), E(104)], (150.0, True, 140.0), [False, False]),
+        make_record(PROGRESS, "bo", 2, [E(70), E(45)], (45.0, True, 40.0), [True, True]),
+    ]
+    (row,) = _rows(T.square_table(load_runs(recs)))
+    assert row["plan"] == PROGRESS and row["runs"] == 3
+    assert row["completed a square [95% CI]"] == _rate(2, 3)
+    assert row["6e21 reached [95% CI]"] == _rate(2, 3)
+    assert row["median evals to first completion [95% CI]"].startswith("2 ")  # [1, 2, >budget]
+    assert row["median evals to 6e21 [95% CI]"].startswith("3 ")  # [2, 3, >budget]
+    assert row["closing median ln eTxIAE [95% CI]"].startswith("45.00 ")
+
+
+def test_equal_count_comparison_uses_full_budget_runs_and_the_threshold_of_the_source_plan():
+    staged_full, sq_full = "paper-staged-full-budget", PROGRESS + "-full-budget"
+    recs = [make_record(staged_full, "bo", s, [3.0, 2.0], (c, True, 40.0), budget=900, threshold=False)
+            for s, c in enumerate([44.0, 45.0, 46.0])]
+    # square runs: best paper ln eTxIAE by evaluation 900 of 30, 31, 32 (one of them completes later, unseen)
+    recs += [make_record(sq_full, "bo", s, [E(100), E(c)], (c, True, 30.0), budget=1000, threshold=False)
+             for s, c in enumerate([30.0, 31.0, 32.0])]
+    runs_ = load_runs(recs)
+    (row,) = _rows(T.plan_comparison_table(runs_))
+    assert (row["staged plan"], row["other plan"]) == (staged_full, sq_full)
+    assert row["basis"] == f"equal counts ({T.EQUAL_COUNT} evaluations)"
+    assert (row["staged median ln eTxIAE"], row["other median ln eTxIAE"]) == ("45.00", "31.00")
+    assert row["P(staged better) [95% CI]"].startswith("0.00 ") and row["U"] == "9"
+    # without a threshold, a full-budget run is measured against its source plan's 6e21
+    sq = [r for r in runs_ if r.plan == sq_full]
+    assert all(r.stages[0].threshold == pytest.approx(math.log(6e21)) for r in sq)
+    assert [r.stages[0].evals_to_target for r in sq] == [2, 2, 2]

@@ -134,3 +134,11 @@ def within(seconds: float, fn, *args, **kwargs):
     if "error" in out:
         raise out["error"]
     return out["value"]
+
+
+@pytest.fixture
+def no_figures(monkeypatch):
+    """Skip uuv-tune's figures (about 5 s a run on a busy machine) in tests about folders and stages."""
+    import tuners.figures
+
+    monkeypatch.setattr(tuners.figures, "save_run_figures", lambda result, run_dir: [])

@@ -185,14 +185,6 @@ def test_bad_backend_options_exit_with_code_2_and_leave_nothing(tmp_path, capsys
 # --------------------------------------------------------------------------- plan files
 
 
-@pytest.fixture
-def no_figures(monkeypatch):
-    """Skip the figures (about 5 s a run on a busy machine) in tests about folders and stages."""
-    import tuners.figures
-
-    monkeypatch.setattr(tuners.figures, "save_run_figures", lambda result, run_dir: [])
-
-
 def _plan_file(tmp_path: Path, text: str) -> Path:
     path = tmp_path / "plan.toml"
     path.write_text(text)

@@ -26,14 +26,6 @@ TWO = TINY.replace('name = "tiny"', 'name = "two"') + (
 )
 
 
-@pytest.fixture
-def no_figures(monkeypatch):
-    """Skip the run figures (seconds each on a busy machine): these tests are about the records."""
-    import tuners.figures
-
-    monkeypatch.setattr(tuners.figures, "save_run_figures", lambda result, run_dir: [])
-
-
 def _plan(tmp_path: Path, text: str = TINY) -> Path:
     path = tmp_path / "plan.toml"
     path.write_text(text)

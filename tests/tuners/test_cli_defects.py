@@ -34,14 +34,6 @@ def _exit_2(argv, capsys, must_name: str) -> str:
 
 
 @pytest.fixture
-def no_figures(monkeypatch):
-    """Skip the figures (seconds a run) in tests about folders."""
-    import tuners.figures
-
-    monkeypatch.setattr(tuners.figures, "save_run_figures", lambda result, run_dir: [])
-
-
-@pytest.fixture
 def stages_run(monkeypatch):
     """Record whether any stage started (a value must be refused before that)."""
     import tuners.runner

@@ -26,6 +26,8 @@ def test_builtin_plan_names():
         "paper-simultaneous",
         "paper-staged-robust",
         "paper-simultaneous-robust",
+        "paper-simultaneous-progress",
+        "paper-simultaneous-progress-robust",
         "paper-staged-local",
         "proposed",
     )

@@ -18,7 +18,7 @@ pytestmark = pytest.mark.filterwarnings("ignore:.*we recommend using a symmetric
 
 STEP_INFO_KEYS = {
     "cost", "log_cost", "completed", "completion_time", "crashed", "duration", "thrust_effort", "path_iae", "ise", "itae",
-    "waypoints_reached", "switch_times", "gains",
+    "waypoints_reached", "waypoint_distance", "switch_times", "gains",
     "overshoot", "rise_time", "settling_time", "steady_state_error", "peak",
 }  # fmt: skip
 SQUARE_INFO_KEYS = STEP_INFO_KEYS - {"overshoot", "rise_time", "settling_time", "steady_state_error", "peak"}

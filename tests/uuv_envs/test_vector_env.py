@@ -16,7 +16,7 @@ from uuv_envs.envs import GainTuningVectorEnv
 
 STEP_METRICS = ("overshoot", "rise_time", "settling_time", "steady_state_error", "peak")
 COMMON = ("cost", "log_cost", "completed", "completion_time", "crashed", "duration", "thrust_effort", "path_iae", "ise", "itae",
-          "waypoints_reached", "gains")  # fmt: skip
+          "waypoints_reached", "waypoint_distance", "gains")  # fmt: skip
 
 
 def make_vec(env_id: str, n: int, **kwargs) -> GainTuningVectorEnv:

@@ -92,7 +92,10 @@ class _Options:
     trust_region_dim : int
     tr_length_init, tr_length_min, tr_length_max : float
         Trust-region side (unit-cube widths, before the length-scale weighting).
-    tr_success_tolerance, tr_failure_tolerance : int
+    tr_success_tolerance : int
+        Consecutive successes that double the trust region.
+    tr_failure_tolerance : int or None
+        Consecutive failures that halve it; None: TuRBO's rule, ``max(4, d)`` (18 on the square).
     tr_restart : {"adaptive", "fresh", "incumbent"}
         What a collapsed trust region restarts from. "fresh" (TuRBO-1): a new scrambled-Sobol
         design of ``n_init`` points, and from then on the GP, the region's centre and its
@@ -130,7 +133,7 @@ class _Options:
     tr_length_min: float = 0.01
     tr_length_max: float = 1.6
     tr_success_tolerance: int = 3
-    tr_failure_tolerance: int = 9
+    tr_failure_tolerance: int | None = None
     tr_restart: str = "adaptive"
     perturb_coords: float = 20.0
     window_best: int = 200
@@ -166,7 +169,8 @@ class _Options:
         check_real(self.tr_length_init, "tr_length_init", o, low=self.tr_length_min, low_open=True)
         check_real(self.tr_length_max, "tr_length_max", o, low=self.tr_length_init)
         check_int(self.tr_success_tolerance, "tr_success_tolerance", o, low=1)
-        check_int(self.tr_failure_tolerance, "tr_failure_tolerance", o, low=1)
+        if self.tr_failure_tolerance is not None:
+            check_int(self.tr_failure_tolerance, "tr_failure_tolerance", o, low=1)
         check_choice(self.tr_restart, "tr_restart", o, TR_RESTARTS)
         check_real(self.perturb_coords, "perturb_coords", o, low=0.0, low_open=True)
         check_int(self.window_best, "window_best", o, low=1)
@@ -216,7 +220,7 @@ class BO:
                 length_min=o.tr_length_min,
                 length_max=o.tr_length_max,
                 success_tolerance=o.tr_success_tolerance,
-                failure_tolerance=o.tr_failure_tolerance,
+                failure_tolerance=o.tr_failure_tolerance if o.tr_failure_tolerance is not None else max(4, d),
             )
             if self.use_tr
             else None

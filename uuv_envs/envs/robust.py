@@ -31,9 +31,15 @@ def aggregate_batch(res: ScenarioResult) -> EpisodeBatch:
         return np.asarray(a, dtype=float).reshape(k, n).mean(axis=1)
 
     sw = b.switch_times_s.reshape(k, n, -1)
+    reached = b.waypoints_reached.reshape(k, n)
+    fewest = reached.min(axis=1)
+    # the distance left in the scenarios that reached the fewest waypoints: the furthest
+    left = np.where(reached == fewest[:, None], b.waypoint_distance.reshape(k, n), -np.inf).max(axis=1)
     return EpisodeBatch(
         cost=res.aggregate_cost,
         log_cost=res.aggregate_log_cost,
+        task_cost=res.task_aggregate_cost,
+        task_log_cost=res.task_aggregate_log_cost,
         completed=res.completed.all(axis=1),
         completion_time_s=res.completion_time_s.max(axis=1),
         crashed=res.crashed.any(axis=1),
@@ -42,7 +48,8 @@ def aggregate_batch(res: ScenarioResult) -> EpisodeBatch:
         path_iae=mean(b.path_iae),
         ise=mean(b.ise),
         itae=mean(b.itae),
-        waypoints_reached=b.waypoints_reached.reshape(k, n).min(axis=1),
+        waypoints_reached=fewest,
+        waypoint_distance=left,
         switch_times_s=sw.max(axis=1) if sw.shape[2] else np.zeros((k, 0)),
         step_metrics=None if b.step_metrics is None else {key: mean(v) for key, v in b.step_metrics.items()},
         wall_time_s=b.wall_time_s,
@@ -148,6 +155,7 @@ def _as_batch(ep: Episode) -> EpisodeBatch:
         ise=np.array([ep.ise]),
         itae=np.array([ep.itae]),
         waypoints_reached=np.array([ep.waypoints_reached]),
+        waypoint_distance=np.array([ep.waypoint_distance]),
         switch_times_s=np.array([ep.switch_times_s]).reshape(1, -1),
         step_metrics=metrics,
         wall_time_s=ep.wall_time_s,

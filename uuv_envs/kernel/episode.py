@@ -61,6 +61,7 @@ from uuv_envs.kernel.layout import (
     O_SETTLING,
     O_SSE,
     O_T_END,
+    O_WP_DIST,
     P_CUR_SPEED,
     P_MDELAY,
     P_NOISE,
@@ -231,6 +232,7 @@ def _make_episode(source_key: int, measured: bool):
             switch_times[j] = math.inf
 
         idx = 0  # current waypoint (square)
+        d_min = math.inf  # closest approach to the current waypoint so far (square)
         if mode == MODE_SQUARE:
             for i in range(6):
                 ref[i] = waypoints[0, i]
@@ -376,6 +378,8 @@ def _make_episode(source_key: int, measured: bool):
             if mode == MODE_SQUARE:
                 if not event:
                     d = weighted_distance(ref, y1, wts)
+                    if d < d_min:
+                        d_min = d
                     if idx == n_wp - 1:
                         if d <= final:
                             switch_times[idx] = t
@@ -389,6 +393,7 @@ def _make_episode(source_key: int, measured: bool):
                     idx += 1
                     for i in range(6):
                         ref[i] = waypoints[idx, i]
+                    d_min = weighted_distance(ref, y1, wts)
             elif k == kstep:
                 ref[dof] = amp
             # ---- record the trail at control instants
@@ -455,6 +460,7 @@ def _make_episode(source_key: int, measured: bool):
         out[O_ITAE] = itae
         out[O_N_WP] = idx + 1 if completed else idx
         out[O_N_REC] = n_rec
+        out[O_WP_DIST] = d_min if mode == MODE_SQUARE and not completed and d_min < math.inf else 0.0
         if crashed:
             out[O_COST] = task[T_CRASH_COST]
             out[O_LOG_COST] = task[T_CRASH_LOG]

@@ -128,7 +128,9 @@ O_N_REC = 13
 O_ABORTED = 14  # 1.0 if the caller's abort flag stopped the episode
 O_ISE = 15  # integral of sum_i w_i e_i^2 (m^2 s or deg^2 s)
 O_ITAE = 16  # integral of t sum_i w_i |e_i| (m s^2 or deg s^2)
-O_SIZE = 17
+# square: the closest weighted distance to the waypoint being approached at the end (0 if completed)
+O_WP_DIST = 17
+O_SIZE = 18
 
 #: The episode polls the caller's abort flag every ``ABORT_POLL`` integration steps (a power of 2).
 ABORT_POLL = 1024

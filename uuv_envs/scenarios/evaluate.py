@@ -39,6 +39,9 @@ class ScenarioResult:
         The objective per gain set and scenario.
     aggregate_cost, aggregate_log_cost : ndarray, shape (k,)
         The aggregate over the scenarios.
+    task_aggregate_cost, task_aggregate_log_cost : ndarray, shape (k,)
+        The same aggregate of the task's own cost (the paper's); equal to ``aggregate_cost``
+        and ``aggregate_log_cost`` when the objective is the paper's.
     completed, crashed : ndarray of bool, shape (k, n)
     completion_time_s : ndarray, shape (k, n)
         Completion times, s (inf where not completed).
@@ -58,6 +61,14 @@ class ScenarioResult:
     completion_time_s: np.ndarray
     seeds: np.ndarray
     names: tuple[str, ...]
+    task_aggregate_cost: np.ndarray | None = None
+    task_aggregate_log_cost: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.task_aggregate_cost is None:
+            object.__setattr__(self, "task_aggregate_cost", self.aggregate_cost)
+        if self.task_aggregate_log_cost is None:
+            object.__setattr__(self, "task_aggregate_log_cost", self.aggregate_log_cost)
 
     def per_scenario(self, key: str) -> np.ndarray:
         """Any :meth:`EpisodeBatch.info` key reshaped to (k, n) (or (k, n, n_wp))."""
@@ -139,11 +150,9 @@ class ScenarioEvaluator:
         cost, log_cost = self.objective.evaluate(batch, self.task, self.problem.plant)
         cost = cost.reshape(k, n)
         log_cost = log_cost.reshape(k, n)
-        agg = np.atleast_1d(self.aggregate(cost))
-        agg_log = np.atleast_1d(self.aggregate.of_logs(log_cost))
-        if not np.all(np.isfinite(agg)):  # a sum of huge eTxIAE costs overflowed: take it from the log
-            with np.errstate(over="ignore"):
-                agg = np.where(np.isfinite(agg), agg, np.exp(agg_log))
+        agg, agg_log = self._aggregate(cost, log_cost)
+        task_agg, task_agg_log = (agg, agg_log) if self.objective.native else self._aggregate(
+            batch.cost.reshape(k, n), batch.log_cost.reshape(k, n))
         return ScenarioResult(
             batch=batch,
             cost=cost,
@@ -155,7 +164,18 @@ class ScenarioEvaluator:
             completion_time_s=batch.completion_time_s.reshape(k, n),
             seeds=seeds,
             names=self.scenarios.names,
+            task_aggregate_cost=task_agg,
+            task_aggregate_log_cost=task_agg_log,
         )
+
+    def _aggregate(self, cost: np.ndarray, log_cost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The aggregate of (k, n) costs and of their logs, each of shape (k,)."""
+        agg = np.atleast_1d(self.aggregate(cost))
+        agg_log = np.atleast_1d(self.aggregate.of_logs(log_cost))
+        if not np.all(np.isfinite(agg)):  # a sum of huge eTxIAE costs overflowed: take it from the log
+            with np.errstate(over="ignore"):
+                agg = np.where(np.isfinite(agg), agg, np.exp(agg_log))
+        return agg, agg_log
 
 
 def evaluate_scenarios(
