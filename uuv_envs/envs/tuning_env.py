@@ -179,7 +179,8 @@ class GainTuningEnv(gym.Env):
         :func:`uuv_envs.simulation.simulate_batch` of the env's task and plant. Otherwise the rows
         hold the objective aggregated over the scenarios (``cost``, ``log_cost``), ``completed``
         of every scenario, ``crashed`` of any, the worst ``completion_time_s`` and
-        ``switch_times_s``, the fewest ``waypoints_reached`` and the scenario means of the other
+        ``switch_times_s``, the fewest ``waypoints_reached`` (with the largest ``waypoint_distance``
+        among the scenarios that reached that few), the scenario means of the other
         figures. The noise seeds come from ``rng`` (default: the env's ``np_random``).
         """
         if self.robust is None:
@@ -261,6 +262,7 @@ class UUVStepEnv(GainTuningEnv):
     ``cost``, ``log_cost``, ``completed``, ``completion_time``, ``crashed``, the step metrics
     (``overshoot`` %, ``rise_time`` s, ``settling_time`` s, ``steady_state_error``, ``peak``),
     ``thrust_effort`` (N s), ``path_iae``, ``duration`` (s simulated), ``waypoints_reached``,
+    ``waypoint_distance`` (0 for steps),
     ``switch_times``, ``gains``, with ``record_trail=True`` the ``trail`` (reference,
     measurement and thrust at 400 Hz) and with ``record_timing=True`` the ``wall_time`` (s).
 
@@ -377,7 +379,9 @@ class UUVSquareEnv(GainTuningEnv):
     ``-log_cost``, minus the natural log of eTxIAE = integral of e^t sum_i |r_i - y_i| dt
     (computed in log space; ``info["cost"]`` is eTxIAE itself and overflows to inf only past
     e^709). ``info`` adds ``completed``, ``completion_time`` (s, inf if not completed),
-    ``waypoints_reached``, ``switch_times``, ``path_iae``, ``crashed``, ``thrust_effort``,
+    ``waypoints_reached``, ``waypoint_distance`` (the closest approach to the waypoint being
+    approached at the end, m and deg mixed; 0 once completed), ``switch_times``, ``path_iae``,
+    ``crashed``, ``thrust_effort``,
     ``duration``, ``gains``, with ``record_trail=True`` the ``trail`` and with
     ``record_timing=True`` the ``wall_time`` (s).
 
@@ -410,8 +414,10 @@ class UUVSquareEnv(GainTuningEnv):
     noise seeds are drawn from ``np_random`` (seeded with ``noise_seed`` at construction,
     reseeded by ``reset(seed=...)``). ``objective`` picks the cost (``uuv_envs.objectives``:
     ``"etxiae"`` (default), ``"path-iae"``, ``"completion-time"``, ``"energy"``,
-    ``"path-iae+time"``; the reward is minus the log of the objective, or a mapping of terms
-    to weights); ``info["task_cost"]`` keeps the paper's.
+    ``"path-iae+time"``, ``"progress"`` (the paper's eTxIAE for a completed square, progress
+    along the path for the rest: ``uuv_envs.progress``, docs/objectives.md), or a mapping of
+    terms to weights; the reward is minus the log of the objective); ``info["task_cost"]`` and
+    :meth:`evaluate`'s ``task_cost`` keep the paper's.
     With ``scenarios`` no trail is recorded (``record_trail`` and rendering apply to the nominal
     env). Without ``scenarios`` and ``objective`` the environment is the paper's, bit for bit.
 
@@ -422,6 +428,7 @@ class UUVSquareEnv(GainTuningEnv):
     * 0.2.0: ``wall_time`` in ``info`` only with ``record_timing=True``; ``step`` before
       ``reset`` raises; a vehicle carried by the current is not a runaway; ``scenarios``,
       ``aggregate``, ``objective`` and ``noise_seed``.
+    * 0.3.0: ``objective="progress"``; ``info["waypoint_distance"]``.
     """
 
     def __init__(
