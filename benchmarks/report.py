@@ -272,7 +272,18 @@ def _provenance_lines(records: Sequence[dict[str, Any]]) -> list[str]:
     libs = Counter(tuple(sorted((prov(r).get("libraries") or {}).items())) for r in records if prov(r))
     for libset, n in libs.most_common():
         lines.append(f"* {n} record(s) with " + ", ".join(f"{k} {v}" for k, v in libset))
+    machines = Counter(_machine_label(prov(r).get("machine")) for r in records if prov(r).get("machine"))
+    for label, n in machines.most_common():
+        lines.append(f"* {n} record(s) on {label}")
     return lines
+
+
+def _machine_label(machine: dict[str, Any]) -> str:
+    """'CPU, cores, BLAS kernels' of a record's machine (GP trajectories depend on the BLAS kernel)."""
+    blas = sorted({f"{b.get('internal_api')} {b.get('version')} ({b.get('architecture')})"
+                   for b in machine.get("blas") or () if b.get("user_api") == "blas"})
+    return (f"{machine.get('cpu')} ({machine.get('machine')}, {machine.get('cpu_count')} cores), BLAS "
+            + (", ".join(blas) or "unknown"))
 
 
 def _sentences(comparison: T.Table, success: T.Table) -> list[str]:

@@ -91,3 +91,14 @@ def test_the_report_replaces_symbolic_links_instead_of_writing_through_them(tmp_
     for png in ("winrate.png", "profiles.png"):
         assert (root / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and f"![{png}]({png})" in summary
     assert not [p.name for p in root.iterdir() if p.name.startswith(".")]  # no temporary file left
+
+
+def test_the_report_names_the_machine_and_blas_kernel_of_the_records():
+    from benchmarks.report import _provenance_lines
+
+    machine = {"cpu": "Some CPU", "machine": "x86_64", "cpu_count": 2,
+               "blas": [{"user_api": "blas", "internal_api": "openblas", "version": "0.3.30", "architecture": "Haswell"},
+                        {"user_api": "openmp", "internal_api": "openmp", "version": None, "architecture": None}]}
+    recs = [{"provenance": {"source_hash": "ab" * 32, "libraries": {"numpy": "2"}, "machine": machine}}] * 2
+    lines = _provenance_lines(recs)
+    assert "* 2 record(s) on Some CPU (x86_64, 2 cores), BLAS openblas 0.3.30 (Haswell)" in lines

@@ -142,3 +142,20 @@ def no_figures(monkeypatch):
     import tuners.figures
 
     monkeypatch.setattr(tuners.figures, "save_run_figures", lambda result, run_dir: [])
+
+
+@pytest.fixture
+def register_backend():
+    """``register(name, factory)``: a backend registered for one test and removed after it."""
+    from tuners.optimizer import _REGISTRY
+
+    names: list[str] = []
+
+    def register(name: str, factory) -> str:
+        tuners.register_optimizer(name, factory)
+        names.append(name)
+        return name
+
+    yield register
+    for name in names:
+        _REGISTRY.pop(name, None)

@@ -182,6 +182,16 @@ def test_single_precision_screening_picks_the_points_double_precision_picks():
     np.testing.assert_allclose(trace(), trace(n_rescore=0), rtol=0, atol=1e-9)
 
 
+@pytest.mark.parametrize("dim, tolerance", [(7, 7), (18, 18), (40, 40)])
+def test_the_trust_region_halves_after_turbo_s_max_4_d_failures(dim, tolerance):
+    bo = BO(context=types.SimpleNamespace(dim=dim), seed=0)
+    assert bo.tr.failure_tolerance == tolerance
+    assert BO(context=types.SimpleNamespace(dim=18), seed=0, tr_failure_tolerance=9).tr.failure_tolerance == 9
+    assert BO(context=types.SimpleNamespace(dim=3), seed=0).tr is None  # the step stages have none
+    with pytest.raises(ValueError, match="'tr_failure_tolerance'"):
+        BO(context=types.SimpleNamespace(dim=18), seed=0, tr_failure_tolerance=0)
+
+
 def test_registered_under_bo_and_checked_options():
     from tuners.optimizer import check_options
 

@@ -206,11 +206,8 @@ class _Scripted:
 
 
 @pytest.fixture
-def scripted():
-    name = "test-scripted-backend"
-    tuners.register_optimizer(name, _Scripted)
-    yield name
-    _REGISTRY.pop(name, None)
+def scripted(register_backend):
+    return register_backend("test-scripted-backend", _Scripted)
 
 
 def test_register_optimizer_refuses_duplicates(scripted):

@@ -7,9 +7,7 @@ import json
 import numpy as np
 import pytest
 
-import tuners
 from tuners import Stage, run_stage
-from tuners.optimizer import _REGISTRY
 from tuners.plans import PLANS, get_plan
 from tuners.results import Evaluation, StageResult
 from uuv_envs import MANUAL_GAINS, PlantConfig, SquareTask, simulate_batch
@@ -39,11 +37,8 @@ class _Told:
 
 
 @pytest.fixture
-def told():
-    name = "test-told-backend"
-    tuners.register_optimizer(name, _Told)
-    yield name
-    _REGISTRY.pop(name, None)
+def told(register_backend):
+    return register_backend("test-told-backend", _Told)
 
 
 def _square(**kw) -> Stage:
