@@ -84,13 +84,18 @@ def paper_simultaneous() -> Plan:
     )
 
 
+def _on_progress(plan: Plan, name: str) -> Plan:
+    """``plan`` with every stage's optimiser told the square's progress cost (stages otherwise as they are)."""
+    return Plan(name=name, stages=tuple(replace(s, env_kwargs={**s.env_kwargs, "objective": "progress"})
+                                         for s in plan.stages))
+
+
 def paper_simultaneous_progress() -> Plan:
     """``paper-simultaneous-progress``: ``paper-simultaneous`` with the optimiser told the progress cost.
 
     The threshold (6e21) and every recorded figure stay on the paper's eTxIAE (:mod:`tuners.loop`).
     """
-    square = replace(paper_simultaneous().stages[0], env_kwargs={"objective": "progress"})
-    return Plan(name=SIMULTANEOUS_PROGRESS, stages=(square,))
+    return _on_progress(paper_simultaneous(), SIMULTANEOUS_PROGRESS)
 
 
 #: Name of the paper's stages with boxes around the model-based gains.
@@ -222,9 +227,7 @@ PLANS[SIMULTANEOUS] = paper_simultaneous()
 PLANS[ROBUST_STAGED] = paper_staged_robust()
 PLANS[ROBUST_SQUARE] = square_robust()
 PLANS[SIMULTANEOUS_PROGRESS] = paper_simultaneous_progress()
-PLANS[ROBUST_SQUARE_PROGRESS] = _robust(
-    paper_simultaneous_progress(), ROBUST_SQUARE_PROGRESS, _scenario_kwargs("all", 16, 0, "cvar:0.9", "catalogue"), True
-)
+PLANS[ROBUST_SQUARE_PROGRESS] = _on_progress(PLANS[ROBUST_SQUARE], ROBUST_SQUARE_PROGRESS)
 PLANS.register_lazy(STAGED_LOCAL, _paper_staged_local)
 PLANS.register_lazy(PROPOSED, _proposed)
 

@@ -211,7 +211,7 @@ def drive(
 
 def _evaluation(index: int, x: np.ndarray, batch: EpisodeBatch, i: int, sim_s: float, opt_s: float) -> Evaluation:
     """The record of row ``i``: the task's cost, and the objective's when the optimiser saw another."""
-    own = batch.task_cost is batch.cost
+    own = batch.costs_are_the_tasks
     return Evaluation(
         index=index,
         gains=tuple(float(v) for v in x),

@@ -231,6 +231,11 @@ class EpisodeBatch:
     def __len__(self) -> int:
         return self.cost.shape[0]
 
+    @property
+    def costs_are_the_tasks(self) -> bool:
+        """True when ``cost`` is the task's own cost (no other objective replaced it, :meth:`__post_init__`)."""
+        return self.task_cost is self.cost
+
     @classmethod
     def from_kernel(cls, out: np.ndarray, switch: np.ndarray, *, step: bool, wall_time_s: float) -> EpisodeBatch:
         """Name the kernel's output rows ``out`` (m, O_SIZE) and waypoint times ``switch`` (m, n_wp)."""
