@@ -49,6 +49,9 @@ def _parse_run(argv: Sequence[str]) -> argparse.Namespace:
                    f"nevergrad:OnePlusOne, scipy:<method>), 'module:attribute' of a user factory, or the groups "
                    f"'default' ({opts}) and 'all' (every registered name that loads); default: default")
     p.add_argument("--plans", default=plans, help=f"comma-separated (default {plans}); or .toml paths")
+    p.add_argument("--vehicles", default=None, metavar="V1,V2",
+                   help="run every plan on each of these vehicles: vita1, bluerov2-heavy or .toml vehicle files "
+                   "(paper-staged becomes bluerov2-staged, ...; default: each plan's own vehicle)")
     p.add_argument("--seeds", type=int, default=None, help="seeds 0..n-1 (default 10; 2 with --quick)")
     p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT (needs the 'dask' extra)")
@@ -134,6 +137,14 @@ def _check(args: argparse.Namespace, parser: argparse.ArgumentParser):
             get_plan(p)
         except ValueError as exc:
             parser.error(str(exc))
+    if args.vehicles is not None:
+        vehicles = [v.strip() for v in args.vehicles.split(",") if v.strip()]
+        if not vehicles:
+            parser.error("--vehicles must name at least one vehicle.")
+        try:
+            plans = vehicle_plans(plans, vehicles, args.out)
+        except (TypeError, ValueError, FileNotFoundError) as exc:
+            parser.error(f"--vehicles: {exc}")
     options = {}
     if args.options:
         try:
@@ -170,6 +181,33 @@ def _check(args: argparse.Namespace, parser: argparse.ArgumentParser):
             parser.error(str(exc))
     specs = make_grid(optimizers, plans, seeds, budget_scale=scale, options=options, full_budget=args.full_budget)
     return specs, store, client
+
+
+def vehicle_plans(plans: list[str], vehicles: list[str], out: Path) -> list[str]:
+    """The plans of a ``--vehicles`` grid: every plan on every vehicle (:func:`tuners.catalogue.plan_for_vehicle`).
+
+    A plan that is built in under its new name (``bluerov2-staged``) is named so; any other (a plan on a
+    vehicle file, a TOML plan on another vehicle) is written to ``<out>/plans/<name>.toml`` and run from
+    there, so that its records carry its content's digest. Vehicle by vehicle, in the order given.
+    """
+    from tuners.catalogue import plan_for_vehicle
+    from tuners.plan_toml import write_plan
+    from tuners.plans import get_plan, plan_names
+
+    out_plans: list[str] = []
+    for v in vehicles:
+        for p in plans:
+            plan = plan_for_vehicle(p if p in plan_names() else get_plan(p), v)
+            if plan.name in plan_names() and get_plan(plan.name) == plan:
+                name = plan.name
+            else:
+                path = out / "plans" / f"{plan.name}.toml"
+                path.parent.mkdir(parents=True, exist_ok=True)
+                write_plan(plan, path, header=f"{p} on the vehicle {v} (uuv-bench --vehicles)")
+                name = str(path)
+            if name not in out_plans:
+                out_plans.append(name)
+    return out_plans
 
 
 class Interrupted(KeyboardInterrupt):

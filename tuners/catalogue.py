@@ -9,6 +9,10 @@
   (:mod:`uuv_envs.progress`, docs/objectives.md) instead of eTxIAE; its records, threshold stop
   and best gains use the paper's cost. ``paper-simultaneous-progress-robust`` is its twin on the
   robust training set.
+* ``bluerov2-staged``, ``bluerov2-simultaneous`` and ``bluerov2-simultaneous-progress``: the same
+  three plans on the BlueROV2 Heavy (:func:`staged_plan` and its siblings take any vehicle;
+  :func:`plan_for_vehicle` moves a plan to another vehicle), with its thresholds
+  (docs/vehicles.md section 3).
 * ``paper-staged-robust`` and ``paper-simultaneous-robust``: the same stages on a training
   scenario set with a CVaR cost (:func:`paper_staged_robust`, :func:`square_robust`); the
   ``env_kwargs`` carry the serialisable ``{"name", "n", "seed"}`` form, so that a plan, its TOML
@@ -30,14 +34,16 @@ import tomllib
 from collections.abc import Callable, Iterator, MutableMapping
 from dataclasses import replace
 from importlib.resources import files
+from types import MappingProxyType
 from typing import Any
 
 from tuners.local_box import AROUND, LocalBox
-from tuners.paper import PATH_THRESHOLD, SIMULTANEOUS, SIMULTANEOUS_PROGRESS, STAGED, STEP_THRESHOLDS
+from tuners.paper import SIMULTANEOUS, SIMULTANEOUS_PROGRESS, STAGED
 from tuners.plan_model import Plan, Stage
 from tuners.plan_toml import is_plan_path, load_plan, plan_from_dict
 from uuv_envs.scenarios import SET_NAMES, parse_aggregate
 from uuv_envs.validation import check_choice, check_int, did_you_mean
+from uuv_envs.vehicles import Vehicle, get_vehicle, vehicle_spec
 
 __all__ = [
     "PLANS",
@@ -50,6 +56,13 @@ __all__ = [
     "paper_simultaneous",
     "paper_simultaneous_progress",
     "ROBUST_SQUARE_PROGRESS",
+    "FAMILIES",
+    "PLAN_PREFIX",
+    "staged_plan",
+    "simultaneous_plan",
+    "simultaneous_progress_plan",
+    "plan_for_vehicle",
+    "family_of",
     "paper_staged_robust",
     "square_robust",
     "get_plan",
@@ -57,31 +70,50 @@ __all__ = [
 ]
 
 
-def paper_staged() -> Plan:
-    """``paper-staged``: the attitude steps at 200 evaluations each, then the position steps at 100 each."""
+#: The plan families every vehicle has: name suffix -> builder (``<prefix>-staged``, ...).
+FAMILIES: tuple[str, ...] = ("staged", "simultaneous", "simultaneous-progress")
+#: The prefix of a shipped vehicle's plans (any other vehicle's plans are prefixed by its name).
+PLAN_PREFIX = MappingProxyType({"vita1": "paper", "bluerov2-heavy": "bluerov2"})
+
+
+def _vehicle_kwargs(vehicle: object, owner: str) -> tuple[Vehicle, dict[str, Any], str]:
+    """The vehicle, the ``env_kwargs`` naming it (none for VITA-1: the paper's plans stay as they were), its plan prefix."""
+    veh = get_vehicle(vehicle, owner)
+    spec = None if vehicle is None or veh == get_vehicle(None) else vehicle_spec(vehicle)
+    return veh, ({} if spec is None else {"vehicle": spec}), PLAN_PREFIX.get(veh.name, veh.name)
+
+
+def staged_plan(vehicle: object = None) -> Plan:
+    """``<prefix>-staged``: the attitude steps at 200 evaluations each, then the position steps at 100 each.
+
+    The paper's staged plan on ``vehicle`` (VITA-1 if None: ``paper-staged``), with that vehicle's
+    step thresholds (a stage without one runs to its budget).
+    """
+    veh, kw, prefix = _vehicle_kwargs(vehicle, "staged_plan")
     att = tuple(
-        Stage(name=d, env_id=f"UUVStep-{d}", max_evaluations=200, cost_threshold=STEP_THRESHOLDS[d])
+        Stage(name=d, env_id=f"UUVStep-{d}", env_kwargs=kw, max_evaluations=200, cost_threshold=veh.threshold(d))
         for d in ("roll", "pitch", "yaw")
     )
     pos = tuple(
         Stage(
             name=d,
             env_id=f"UUVStep-{d}",
+            env_kwargs=kw,
             inherit=("roll", "pitch", "yaw"),
             max_evaluations=100,
-            cost_threshold=STEP_THRESHOLDS[d],
+            cost_threshold=veh.threshold(d),
         )
         for d in ("x", "y", "z")
     )
-    return Plan(name=STAGED, stages=att + pos)
+    return Plan(name=f"{prefix}-staged", stages=att + pos)
 
 
-def paper_simultaneous() -> Plan:
-    """``paper-simultaneous``: all 18 gains on the square path, 1000 evaluations."""
-    return Plan(
-        name=SIMULTANEOUS,
-        stages=(Stage(name="square", env_id="UUVSquare", max_evaluations=1000, cost_threshold=PATH_THRESHOLD),),
-    )
+def simultaneous_plan(vehicle: object = None) -> Plan:
+    """``<prefix>-simultaneous``: all 18 gains on the vehicle's square path, 1000 evaluations, its square threshold."""
+    veh, kw, prefix = _vehicle_kwargs(vehicle, "simultaneous_plan")
+    stage = Stage(name="square", env_id="UUVSquare", env_kwargs=kw, max_evaluations=1000,
+                  cost_threshold=veh.threshold("square"))
+    return Plan(name=f"{prefix}-simultaneous", stages=(stage,))
 
 
 def _on_progress(plan: Plan, name: str) -> Plan:
@@ -90,12 +122,63 @@ def _on_progress(plan: Plan, name: str) -> Plan:
                                          for s in plan.stages))
 
 
-def paper_simultaneous_progress() -> Plan:
-    """``paper-simultaneous-progress``: ``paper-simultaneous`` with the optimiser told the progress cost.
+def simultaneous_progress_plan(vehicle: object = None) -> Plan:
+    """``<prefix>-simultaneous-progress``: the simultaneous plan with the optimiser told the progress cost.
 
-    The threshold (6e21) and every recorded figure stay on the paper's eTxIAE (:mod:`tuners.loop`).
+    The threshold and every recorded figure stay on the paper's eTxIAE (:mod:`tuners.loop`).
     """
-    return _on_progress(paper_simultaneous(), SIMULTANEOUS_PROGRESS)
+    plan = simultaneous_plan(vehicle)
+    return _on_progress(plan, plan.name.removesuffix("-simultaneous") + "-simultaneous-progress")
+
+
+_BUILDERS: dict[str, Callable[[object], Plan]] = {
+    "staged": staged_plan,
+    "simultaneous": simultaneous_plan,
+    "simultaneous-progress": simultaneous_progress_plan,
+}
+
+
+def paper_staged() -> Plan:
+    """``paper-staged``: :func:`staged_plan` on VITA-1, exactly as the paper ran it."""
+    return staged_plan()
+
+
+def paper_simultaneous() -> Plan:
+    """``paper-simultaneous``: all 18 gains on the square path, 1000 evaluations, threshold 6e21."""
+    return simultaneous_plan()
+
+
+def paper_simultaneous_progress() -> Plan:
+    """``paper-simultaneous-progress``: ``paper-simultaneous`` with the optimiser told the progress cost."""
+    return simultaneous_progress_plan()
+
+
+def family_of(plan_name: str) -> str | None:
+    """The family (:data:`FAMILIES`) of a shipped vehicle's plan name, e.g. ``'bluerov2-staged'`` -> ``'staged'``."""
+    for prefix in PLAN_PREFIX.values():
+        for fam in FAMILIES:
+            if plan_name == f"{prefix}-{fam}":
+                return fam
+    return None
+
+
+def plan_for_vehicle(plan: str | Plan, vehicle: object) -> Plan:
+    """``plan`` flown by ``vehicle`` (a name, a ``.toml`` path or a Vehicle that is a shipped one).
+
+    A family plan (``paper-staged``, ``bluerov2-simultaneous``, ... or a bare ``staged``) becomes that
+    family on ``vehicle``, with the vehicle's thresholds and its name prefix (``<vehicle>-staged`` for a
+    vehicle file). Any other plan keeps its stages, budgets and thresholds, its stages fly
+    ``vehicle``, and it is named ``<plan>-<vehicle>``.
+    """
+    name = plan if isinstance(plan, str) else plan.name
+    fam = name if name in FAMILIES else family_of(name)
+    if fam is not None and (isinstance(plan, str) or plan == get_plan(name)):
+        return _BUILDERS[fam](vehicle)
+    base = get_plan(plan) if isinstance(plan, str) else plan
+    veh, kw, _ = _vehicle_kwargs(vehicle, "plan_for_vehicle")
+    stages = tuple(replace(s, env_kwargs={**{k: v for k, v in s.env_kwargs.items() if k != "vehicle"}, **kw})
+                   for s in base.stages)
+    return Plan(name=f"{base.name}-{veh.name}", stages=stages)
 
 
 #: Name of the paper's stages with boxes around the model-based gains.
@@ -228,6 +311,8 @@ PLANS[ROBUST_STAGED] = paper_staged_robust()
 PLANS[ROBUST_SQUARE] = square_robust()
 PLANS[SIMULTANEOUS_PROGRESS] = paper_simultaneous_progress()
 PLANS[ROBUST_SQUARE_PROGRESS] = _on_progress(PLANS[ROBUST_SQUARE], ROBUST_SQUARE_PROGRESS)
+for _fam, _build in _BUILDERS.items():
+    PLANS[f"{PLAN_PREFIX['bluerov2-heavy']}-{_fam}"] = _build("bluerov2-heavy")
 PLANS.register_lazy(STAGED_LOCAL, _paper_staged_local)
 PLANS.register_lazy(PROPOSED, _proposed)
 

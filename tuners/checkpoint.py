@@ -24,6 +24,7 @@ import numpy as np
 from tuners.names import safe_file_name
 from tuners.results import SCHEMA_VERSION, StageResult
 from uuv_envs.fileio import atomic_write_json
+from uuv_envs.vehicles import get_vehicle, is_vehicle_path, vehicle_to_toml
 
 __all__ = ["short_hash", "run_folder_name", "stage_fingerprint", "StageStore"]
 
@@ -78,18 +79,23 @@ def run_folder_name(
 def stage_fingerprint(
     stage: Any, optimizer: str, seed: int, options: Mapping[str, Any], inherited: Mapping[str, np.ndarray]
 ) -> str:
-    """A hash of everything that determines a stage's result (see the module docstring)."""
-    return short_hash(
-        {
-            "schema_version": SCHEMA_VERSION,
-            "stage": dataclasses.asdict(stage),
-            "optimizer": optimizer,
-            "seed": int(seed),
-            "options": dict(options),
-            "inherited": {k: [float(v) for v in g] for k, g in sorted(inherited.items())},
-        },
-        n=16,
-    )
+    """A hash of everything that determines a stage's result (see the module docstring).
+
+    A stage that flies a vehicle file hashes the file's content, not only its path, so that an
+    edited file is not mistaken for the one a stored stage was tuned on.
+    """
+    content = {
+        "schema_version": SCHEMA_VERSION,
+        "stage": dataclasses.asdict(stage),
+        "optimizer": optimizer,
+        "seed": int(seed),
+        "options": dict(options),
+        "inherited": {k: [float(v) for v in g] for k, g in sorted(inherited.items())},
+    }
+    spec = getattr(stage, "env_kwargs", {}).get("vehicle")
+    if is_vehicle_path(spec):
+        content["vehicle_file"] = vehicle_to_toml(get_vehicle(spec))
+    return short_hash(content, n=16)
 
 
 class StageStore:

@@ -2,7 +2,8 @@
 
 Example: ``uuv-tune --plan paper-staged --optimizer gp-bo --seed 0 --out runs/``; add
 ``--closing-scenarios all --closing-n 200`` to fly the final and the manual gains over 200
-held-out scenarios too (completion rate, median / p90 / worst completion time, crashes).
+held-out scenarios too (completion rate, median / p90 / worst completion time, crashes), and
+``--storage sqlite:///tune.db`` to write each stage as an Optuna study too (:mod:`tuners.storage`).
 
 The run folder is ``<out>/<plan>_<optimizer>_seed<seed>_<hash>``, the hash over the options,
 the budget scale, the closing cap and (only when given) the held-out scenario set, so that
@@ -130,7 +131,13 @@ def _folder_name(plan_arg: str, plan, optimizer: str, seed: int, options: dict, 
     """
     import dataclasses
 
-    label = plan.name if plan_arg in plan_names() else f"{plan.name}-{short_hash(dataclasses.asdict(plan))}"
+    from uuv_envs.vehicles import is_vehicle_path, vehicle_to_toml
+
+    content: object = dataclasses.asdict(plan)
+    if is_vehicle_path(plan.vehicle_spec):  # a vehicle file's content, not only its path
+        content = [content, vehicle_to_toml(plan.vehicle)]
+    builtin = plan_arg in plan_names() and not is_vehicle_path(plan.vehicle_spec)
+    label = plan.name if builtin else f"{plan.name}-{short_hash(content)}"
     return run_folder_name(label, optimizer, seed, options=options, budget_scale=budget_scale,
                            closing_cap_s=closing_cap_s, closing_scenarios=heldout)
 
@@ -217,6 +224,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         "'uuv-tune mo --help' (a multi-objective stage and its Pareto front)",
     )
     parser.add_argument("--plan", default="paper-staged", help=f"{', '.join(plan_names())} or a .toml plan file")
+    parser.add_argument("--vehicle", default=None, metavar="NAME|FILE",
+                        help="fly the plan with this vehicle: vita1, bluerov2-heavy or a .toml vehicle file "
+                        "(a staged/simultaneous plan takes the vehicle's thresholds; default: the plan's own)")
     parser.add_argument("--optimizer", default="gp-bo", help=", ".join(optimizer_names()))
     parser.add_argument("--seed", type=int, default=0, help="run seed (default 0)")
     parser.add_argument("--out", type=Path, default=Path("runs"), help="output folder (default runs/)")
@@ -234,10 +244,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--closing-seed", type=int, default=None, metavar="S",
                         help=f"sampling seed of the held-out set (default {HELDOUT_SEED}, not the training "
                         "seed 0; needs --closing-scenarios)")
+    parser.add_argument("--storage", default=None, metavar="URL",
+                        help="also write each stage as the Optuna study <run folder name>/<stage> in this RDB "
+                        "storage, e.g. sqlite:///tune.db (for optuna-dashboard; default: none)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
     try:
         plan = get_plan(args.plan)
+        if args.vehicle is not None:
+            from tuners.catalogue import plan_for_vehicle
+
+            plan = plan_for_vehicle(args.plan if args.plan in plan_names() else plan, args.vehicle)
         loaded = plan
         optimizer = check_optimizer_name(args.optimizer)
         from tuners.factory_check import check_factory
@@ -256,7 +273,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         heldout = _heldout(args)
         check_options(optimizer, options)
         check_plan(plan)
-    except (TypeError, ValueError, ImportError) as exc:
+        storage = None
+        if args.storage is not None:  # opened now, so that a bad URL fails before any stage runs
+            from tuners.storage import open_storage
+
+            storage = open_storage(args.storage, "uuv-tune")
+    except (TypeError, ValueError, ImportError, FileNotFoundError) as exc:
         parser.error(str(exc))
     name = _folder_name(args.plan, loaded, optimizer, args.seed, options, args.budget_scale, args.closing_cap, heldout)
     run_dir = args.out / name
@@ -268,8 +290,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     fresh: list[str] = []
     resumed: list[str] = []
 
+    writer = None
+    if storage is not None:  # one study per stage, named after the run folder (tuners.storage)
+        from tuners.storage import StudyWriter
+
+        writer = StudyWriter(storage, name, plan=plan, options=options)
+
     def on_stage(result, was_resumed: bool) -> None:
         (resumed if was_resumed else fresh).append(result.stage)
+        if writer is not None:
+            writer(result, was_resumed)
 
     previous_int = signal.getsignal(signal.SIGINT)
     try:  # from here on SIGTERM ends the run like Ctrl-C
@@ -351,6 +381,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if resumed:
         print(f"\nresumed: {', '.join(resumed)} loaded from {store.folder}/, not rerun")
     print(f"\nwrote {path} and {', '.join(p.name for p in figures)} in {run_dir}/")
+    if writer is not None:
+        print(f"studies {name}/<stage> ({len(writer.studies)}) are in the --storage database")
     return 0
 
 

@@ -17,10 +17,11 @@ from typing import Any
 import numpy as np
 
 from tuners.results import ClosingEvaluation, ScenarioClosing
-from uuv_envs import SquareTask, simulate
+from uuv_envs import simulate
 from uuv_envs.gains import GAIN_LABELS
 from uuv_envs.scenarios import SET_NAMES, ScenarioEvaluator, as_scenario_set
 from uuv_envs.validation import as_gain_array, check_choice, check_int, check_real
+from uuv_envs.vehicles import get_vehicle
 
 __all__ = ["HELDOUT_N", "HELDOUT_SEED", "closing_evaluation", "check_closing_scenarios", "closing_over_scenarios"]
 
@@ -29,9 +30,10 @@ HELDOUT_N = 200
 HELDOUT_SEED = 1000
 
 
-def closing_evaluation(gains: np.ndarray, label: str, *, cap_s: float = 300.0) -> ClosingEvaluation:
-    """Fly ``gains`` on the square path with a ``cap_s`` cap (the paper's performance table)."""
-    ep = simulate(gains, SquareTask(max_duration_s=cap_s))
+def closing_evaluation(gains: np.ndarray, label: str, *, cap_s: float = 300.0, vehicle: object = None) -> ClosingEvaluation:
+    """Fly ``gains`` on the square path of ``vehicle`` (VITA-1 if None) with a ``cap_s`` cap (the paper's performance table)."""
+    veh = get_vehicle(vehicle, "closing_evaluation")
+    ep = simulate(gains, veh.square_task(max_duration_s=cap_s), plant=veh.plant())
     return ClosingEvaluation(
         label=label,
         gains=tuple(float(v) for v in gains),
@@ -94,8 +96,11 @@ def closing_over_scenarios(
     cap_s: float = 300.0,
     label: str = "tuned",
     noise_seed: int = 0,
+    vehicle: object = None,
 ) -> ScenarioClosing:
     """Fly ``gains`` (18) on the square (cap ``cap_s``) over ``n`` held-out scenarios in one batched call.
+
+    The scenarios perturb the nominal plant of ``vehicle`` (VITA-1 if None) on its square path.
 
     ``scenarios`` is a set name (sampled with ``n`` and ``seed``) or anything
     :func:`uuv_envs.scenarios.as_scenario_set` takes (then ``n`` and ``seed`` are unused).
@@ -106,7 +111,8 @@ def closing_over_scenarios(
     if isinstance(scenarios, str) and scenarios in SET_NAMES:
         scenarios = {"name": scenarios, "n": n, "seed": seed}
     sset = as_scenario_set(scenarios, owner)
-    ev = ScenarioEvaluator(SquareTask(max_duration_s=cap_s), sset, owner=owner)
+    veh = get_vehicle(vehicle, owner)
+    ev = ScenarioEvaluator(veh.square_task(max_duration_s=cap_s), sset, veh.plant(), owner=owner)
     res = ev.run(g[None, :], ev.draw_seeds(np.random.default_rng(check_int(noise_seed, "noise_seed", owner, low=0))))
     t = res.completion_time_s[0]
     # sample quantiles (the inverted empirical CDF: always one of the times, inf included)

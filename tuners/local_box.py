@@ -10,8 +10,8 @@ design, the manual gains, or 18 gains of your own) and a factor ``f > 1``:
   ``g0 (f + 1/f) / 2``, not ``g0``). Keeping the bounds the same for both scales makes the
   scale the only difference between them.
 * ``g0 = 0`` (the manual gains have ``ki_z = ki_yaw = 0``): no interval around zero is
-  multiplicative, so that gain keeps the paper's box row (:data:`uuv_envs.SEARCH_BOX`), on a
-  linear scale.
+  multiplicative, so that gain keeps the vehicle's default box row (VITA-1's: the paper's,
+  :data:`uuv_envs.SEARCH_BOX`), on a linear scale.
 
 The bounds are positive (``g0 / f > 0``), so the gains stay non-negative. A stage may also start
 from the prior itself (``initial_points = "around"``, :data:`AROUND`): the prior's tuned gains,
@@ -21,7 +21,7 @@ In TOML, ``box = { around = "model-based", factor = 4, scale = "log" }``; in Pyt
 ``Stage(box=LocalBox(around="model-based", factor=4.0, scale="log"), ...)``.
 
 The model-based prior is :func:`uuv_envs.analysis.design.design_gains` for the stage's plant
-(``env_kwargs['plant']`` if given, else the nominal :class:`~uuv_envs.PlantConfig`); it takes
+(``env_kwargs['plant']`` if given, else the nominal plant of the stage's vehicle); it takes
 about 10 s on its first call in a process and is cached after that.
 """
 
@@ -34,8 +34,9 @@ from typing import Any
 import numpy as np
 
 from tuners.space import SCALES
-from uuv_envs.gains import MANUAL_GAINS, SEARCH_BOX, loop_slots
+from uuv_envs.gains import loop_slots
 from uuv_envs.validation import check_choice, check_real, check_vector, did_you_mean
+from uuv_envs.vehicles import Vehicle, get_vehicle
 
 __all__ = ["LocalBox", "PRIORS", "AROUND", "prior_gains"]
 
@@ -46,7 +47,7 @@ AROUND = "around"
 _FIELDS = ("around", "factor", "scale")
 
 
-def prior_gains(around: str | Sequence[float], plant: Any = None) -> np.ndarray:
+def prior_gains(around: str | Sequence[float], plant: Any = None, vehicle: Vehicle | None = None) -> np.ndarray:
     """The 18 prior gains (x .. yaw, kp, ki, kd each) a local box is set around.
 
     Parameters
@@ -54,15 +55,18 @@ def prior_gains(around: str | Sequence[float], plant: Any = None) -> np.ndarray:
     around : str or sequence of 18 floats
         ``'model-based'``, ``'manual'`` or the gains themselves.
     plant : PlantConfig, optional
-        The plant of the model-based design (nominal if None).
+        The plant of the model-based design (the vehicle's nominal plant if None).
+    vehicle : Vehicle, optional
+        Whose manual gains ``'manual'`` means (VITA-1 if None).
     """
+    vehicle = get_vehicle(vehicle, "LocalBox")
     if isinstance(around, str):
         check_choice(around, "around", "LocalBox", PRIORS)
         if around == "manual":
-            return np.array(MANUAL_GAINS, dtype=float)
+            return vehicle.manual()
         from uuv_envs.analysis.design import design_gains
 
-        return np.array(design_gains(plant)[0], dtype=float)
+        return np.array(design_gains(vehicle.plant() if plant is None else plant)[0], dtype=float)
     return np.array(around, dtype=float)
 
 
@@ -97,21 +101,27 @@ class LocalBox:
         object.__setattr__(self, "factor", check_real(self.factor, "factor", "LocalBox", low=1.0, low_open=True))
         check_choice(self.scale, "scale", "LocalBox", SCALES)
 
-    def resolve(self, loops: Sequence[str], plant: Any = None) -> tuple[np.ndarray, tuple[str, ...], np.ndarray]:
+    def resolve(
+        self, loops: Sequence[str], plant: Any = None, vehicle: Vehicle | None = None
+    ) -> tuple[np.ndarray, tuple[str, ...], np.ndarray]:
         """The box of ``loops``' gains, the scale of each gain and the prior's gains.
+
+        ``plant`` is the model-based design's plant and ``vehicle`` (VITA-1 if None) gives the
+        manual gains and the default box rows.
 
         Returns
         -------
         box : ndarray, shape (3 len(loops), 2)
-            ``[g0 / f, g0 f]`` rows, or the paper's row where ``g0 = 0``.
+            ``[g0 / f, g0 f]`` rows, or the vehicle's default row where ``g0 = 0``.
         scale : tuple of str
             ``self.scale`` per gain, ``'linear'`` where ``g0 = 0``.
         prior : ndarray, shape (3 len(loops),)
             The prior's gains of those loops, clipped to the box (the ``"around"`` initial point).
         """
         slots = loop_slots(tuple(loops))
-        g0 = prior_gains(self.around, plant)[slots]
-        paper = np.asarray(SEARCH_BOX, dtype=float)[slots]
+        vehicle = get_vehicle(vehicle, "LocalBox")
+        g0 = prior_gains(self.around, plant, vehicle)[slots]
+        paper = vehicle.box(tuple(loops))
         pos = g0 > 0
         box = paper.copy()
         box[pos, 0] = g0[pos] / self.factor

@@ -23,8 +23,9 @@ import uuv_envs  # noqa: F401  (registers the environments)
 from tuners.local_box import AROUND, LocalBox
 from tuners.names import check_file_name
 from uuv_envs.envs import ENV_IDS, UUVSquareEnv, UUVStepEnv
-from uuv_envs.gains import DOFS, loop_slots, search_box
+from uuv_envs.gains import DOFS, loop_slots
 from uuv_envs.validation import did_you_mean
+from uuv_envs.vehicles import Vehicle, get_vehicle, vehicle_spec
 
 __all__ = ["Stage", "Plan", "check_plan", "FULL_BUDGET_SUFFIX"]
 
@@ -70,12 +71,14 @@ class Stage:
     env_id : str
         A registered environment (``UUVStep-<dof>`` or ``UUVSquare``).
     env_kwargs : mapping
-        Keyword arguments of ``gym.make`` (e.g. ``duration_s``, ``max_duration_s``, ``dt``).
+        Keyword arguments of ``gym.make`` (e.g. ``duration_s``, ``max_duration_s``, ``dt``,
+        ``vehicle``: a shipped vehicle's name or a vehicle file's path, kept as given).
     loops : tuple of str or None
         The loops this stage tunes, in the order x, y, z, roll, pitch, yaw; None means the
         environment's own (the stepped loop, or all six for the square).
     box : tuple of (low, high), LocalBox or None
-        Search box of the tuned gains (3 per loop, physical units); None is the paper's box; a
+        Search box of the tuned gains (3 per loop, physical units); None is the vehicle's box
+        (VITA-1's: the paper's); a
         :class:`~tuners.local_box.LocalBox` (or a mapping of its fields) sets it around prior
         gains, on a linear or log scale (:attr:`search_box`, :attr:`search_scale`).
     base_gains : tuple of 18 floats
@@ -125,6 +128,12 @@ class Stage:
             raise TypeError(f"The 'env_kwargs' parameter of {owner} must be a mapping. Got {self.env_kwargs!r} instead.")
         object.__setattr__(self, "env_kwargs", dict(self.env_kwargs))
         _check_env_kwargs(self.env_kwargs, self.env_id, owner)
+        if "vehicle" in self.env_kwargs:
+            try:  # a name or a path is what a plan file, a record and a fingerprint can hold
+                self.env_kwargs["vehicle"] = vehicle_spec(self.env_kwargs["vehicle"])
+                get_vehicle(self.env_kwargs["vehicle"])
+            except (TypeError, ValueError, FileNotFoundError) as exc:
+                raise type(exc)(f"The 'env_kwargs' of {owner}: {exc}") from None
         loops = _env_loops(self.env_id) if self.loops is None else tuple(self.loops)
         bad = [d for d in loops if d not in DOFS]
         if bad or not loops or len(set(loops)) != len(loops):
@@ -162,7 +171,10 @@ class Stage:
         prior = None
         if isinstance(self.box, LocalBox):
             plant = self.env_kwargs.get("plant")
-            rows, scale, prior = self.box.resolve(self.loops, plant)
+            veh = self.vehicle
+            if plant is not None and self.env_kwargs.get("vehicle") is not None:
+                plant = veh.plant_with(plant, owner)
+            rows, scale, prior = self.box.resolve(self.loops, plant, veh)
             object.__setattr__(self, "_local_rows", tuple((float(a), float(b)) for a, b in rows))
             object.__setattr__(self, "_local_scale", scale)
         elif self.box is not None:
@@ -207,11 +219,16 @@ class Stage:
         object.__setattr__(self, "inherit", tuple(self.inherit))
 
     @property
+    def vehicle(self) -> Vehicle:
+        """The stage's vehicle (``env_kwargs['vehicle']``; VITA-1 if not given)."""
+        return get_vehicle(self.env_kwargs.get("vehicle"), f"Stage {self.name!r}")
+
+    @property
     def search_box(self) -> np.ndarray:
-        """The search box, shape (3 len(loops), 2)."""
+        """The search box, shape (3 len(loops), 2); by default the vehicle's box."""
         if self._local_rows is not None:
             return np.asarray(self._local_rows, dtype=float)
-        return np.asarray(self.box, dtype=float) if self.box is not None else search_box(self.loops)
+        return np.asarray(self.box, dtype=float) if self.box is not None else self.vehicle.box(self.loops)
 
     @property
     def search_scale(self) -> tuple[str, ...] | None:
@@ -254,6 +271,22 @@ class Plan:
                     )
             seen.add(st.name)
         object.__setattr__(self, "stages", tuple(self.stages))
+        specs = {st.env_kwargs.get("vehicle") for st in self.stages}
+        if len(specs) > 1:
+            raise ValueError(
+                f"The stages of Plan {self.name!r} fly different vehicles ({', '.join(sorted(map(repr, specs)))}); "
+                f"a plan's gains are tuned for one vehicle."
+            )
+
+    @property
+    def vehicle_spec(self) -> str | None:
+        """The stages' ``env_kwargs['vehicle']`` (None: VITA-1), as stored in plan files and records."""
+        return self.stages[0].env_kwargs.get("vehicle")
+
+    @property
+    def vehicle(self) -> Vehicle:
+        """The vehicle every stage flies (VITA-1 unless the stages name another)."""
+        return self.stages[0].vehicle
 
     def stage(self, name: str) -> Stage:
         """The stage called ``name``."""

@@ -255,7 +255,8 @@ class PlanResult:
     """Outcome of a whole plan: its stages, the final 18 gains and the closing evaluations.
 
     ``scenario_closing`` holds the final and the manual gains flown over a held-out scenario set
-    (``run_plan(..., closing_scenarios=...)``), None when that was not asked for.
+    (``run_plan(..., closing_scenarios=...)``), None when that was not asked for. ``vehicle`` is
+    the name of the vehicle the plan flew (records without one are VITA-1's).
     """
 
     plan: str
@@ -267,6 +268,7 @@ class PlanResult:
     wall_time_s: float
     options: dict[str, Any]
     scenario_closing: tuple[ScenarioClosing, ...] | None = None
+    vehicle: str = "vita1"
 
     @property
     def n_evaluations(self) -> int:
@@ -301,6 +303,7 @@ class PlanResult:
         return {
             "schema_version": SCHEMA_VERSION,
             "plan": self.plan,
+            "vehicle": self.vehicle,
             "optimizer": self.optimizer,
             "seed": self.seed,
             "options": self.options,
@@ -329,6 +332,7 @@ class PlanResult:
                 None if d.get("scenario_closing") is None
                 else tuple(ScenarioClosing.from_dict(c) for c in d["scenario_closing"])
             ),
+            vehicle=d.get("vehicle", "vita1"),
         )
 
     def save(self, path: str | Path, *, provenance: dict[str, Any] | None = None) -> Path:

@@ -27,7 +27,6 @@ from tuners.optimizer import check_optimizer_name, check_options
 from tuners.plan_model import Plan, Stage, check_plan
 from tuners.pools import terminate_workers
 from tuners.results import ClosingEvaluation, PlanResult, ScenarioClosing, StageResult
-from uuv_envs import MANUAL_GAINS
 from uuv_envs.gains import loop_slice
 
 __all__ = ["run_plan", "closing_evaluation", "assemble_gains", "single_thread_env", "worker_init"]
@@ -254,18 +253,21 @@ def run_plan(
                     r = run_stage(st, optimizer, seed=seed, inherited=inh, options=options, progress=progress)
                     finish(st, r, fp, False)
     final = assemble_gains(plan, done)
+    vehicle = plan.vehicle_spec
+    manual = plan.vehicle.manual()
     closing: tuple[ClosingEvaluation, ...] = ()
     if closing_cap_s is not None:
         closing = (
-            closing_evaluation(final, "tuned", cap_s=closing_cap_s),
-            closing_evaluation(np.asarray(MANUAL_GAINS), "manual", cap_s=closing_cap_s),
+            closing_evaluation(final, "tuned", cap_s=closing_cap_s, vehicle=vehicle),
+            closing_evaluation(manual, "manual", cap_s=closing_cap_s, vehicle=vehicle),
         )
     scenario_closing: tuple[ScenarioClosing, ...] | None = None
     if heldout is not None:
         cap = 300.0 if closing_cap_s is None else closing_cap_s
         scenario_closing = tuple(
-            closing_over_scenarios(g, heldout["name"], heldout["n"], heldout["seed"], cap_s=cap, label=label)
-            for g, label in ((final, "tuned"), (np.asarray(MANUAL_GAINS), "manual"))
+            closing_over_scenarios(g, heldout["name"], heldout["n"], heldout["seed"], cap_s=cap, label=label,
+                                   vehicle=vehicle)
+            for g, label in ((final, "tuned"), (manual, "manual"))
         )
     return PlanResult(
         plan=plan.name,
@@ -277,4 +279,5 @@ def run_plan(
         wall_time_s=time.perf_counter() - t0,
         options=options,
         scenario_closing=scenario_closing,
+        vehicle=plan.vehicle.name,
     )

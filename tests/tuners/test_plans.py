@@ -28,6 +28,9 @@ def test_builtin_plan_names():
         "paper-simultaneous-robust",
         "paper-simultaneous-progress",
         "paper-simultaneous-progress-robust",
+        "bluerov2-staged",
+        "bluerov2-simultaneous",
+        "bluerov2-simultaneous-progress",
         "paper-staged-local",
         "proposed",
     )

@@ -13,29 +13,34 @@ from gymnasium.error import ResetNeeded
 
 from uuv_envs.envs.robust import RobustCost, aggregate_batch
 from uuv_envs.episode import Episode, EpisodeBatch
-from uuv_envs.gains import DOFS, MANUAL_GAINS, gain_labels, loop_slice, loop_slots, search_box
+from uuv_envs.gains import DOFS, gain_labels, loop_slots
 from uuv_envs.objectives import as_objective
 from uuv_envs.params import PlantConfig
 from uuv_envs.simulation import DEFAULT_DT, Problem, problem, run_problem, run_problem_batch
-from uuv_envs.tasks import PAPER_WAYPOINTS, SquareTask, StepTask, Task
+from uuv_envs.tasks import StepTask, Task
 from uuv_envs.validation import as_gain_array, as_gain_matrix, check_bool, check_choice, check_vector
+from uuv_envs.vehicles import Vehicle, get_vehicle
 
 __all__ = ["GainTuningEnv", "UUVStepEnv", "UUVSquareEnv", "default_base_gains"]
 
-_ATTITUDE = ("roll", "pitch", "yaw")
 
-
-def default_base_gains(dof: str | None) -> np.ndarray:
+def default_base_gains(dof: str | None, vehicle: object = None) -> np.ndarray:
     """The paper's context for the loops an environment does not tune (docs/model.md section 5.5).
 
-    All zeros for the attitude steps and the square; for the position steps the manual
-    attitude gains of docs/model.md section 5.2 with the other position loops at zero.
+    All zeros for the attitude steps and the square; for the position steps the vehicle's
+    manual attitude gains (VITA-1's: docs/model.md section 5.2) with the other position loops at
+    zero. ``vehicle`` is anything :func:`uuv_envs.vehicles.get_vehicle` takes.
     """
-    base = np.zeros(18)
-    if dof in ("x", "y", "z"):
-        for a in _ATTITUDE:
-            base[loop_slice(a)] = MANUAL_GAINS[loop_slice(a)]
-    return base
+    return get_vehicle(vehicle, "default_base_gains").base_gains(dof)
+
+
+def resolve_vehicle(vehicle: object, plant: PlantConfig | None, owner: str) -> tuple[Vehicle, PlantConfig | None]:
+    """The vehicle an environment is given and the plant it flies (:meth:`Vehicle.plant_with`).
+
+    Without a vehicle the plant is ``plant`` as given (VITA-1's when None) and the tasks are VITA-1's.
+    """
+    veh = get_vehicle(vehicle, owner)
+    return veh, (plant if vehicle is None else veh.plant_with(plant, owner))
 
 
 class GainTuningEnv(gym.Env):
@@ -54,6 +59,7 @@ class GainTuningEnv(gym.Env):
         loops: Sequence[str],
         base_gains: object = None,
         default_base: np.ndarray,
+        vehicle: Vehicle,
         dt: float = DEFAULT_DT,
         plant: PlantConfig | None = None,
         record_trail: bool = False,
@@ -86,6 +92,8 @@ class GainTuningEnv(gym.Env):
             base = np.array(check_vector(base_gains, "base_gains", owner, 18))
         base.setflags(write=False)
         self.base_gains: np.ndarray = base
+        #: the vehicle: its tasks' defaults and, unless a plant was given alone, its physics
+        self.vehicle: Vehicle = vehicle
         self.problem: Problem = problem(task, plant, dt=dt, owner=owner)
         self.plant: PlantConfig = self.problem.plant
         self.task: Task = task
@@ -98,7 +106,7 @@ class GainTuningEnv(gym.Env):
         self.log_reward: bool = log_reward
         self.slots: np.ndarray = loop_slots(self.loops)
         self.action_labels: tuple[str, ...] = gain_labels(self.loops)
-        box = search_box(self.loops)
+        box = vehicle.box(self.loops)
         self.action_space = spaces.Box(low=box[:, 0], high=box[:, 1], dtype=np.float64)
         self.observation_space = spaces.Box(low=-np.inf, high=np.inf, shape=(18,), dtype=np.float64)
         self.last_episode: Episode | None = None
@@ -319,6 +327,7 @@ class UUVStepEnv(GainTuningEnv):
         self,
         *,
         dof: str,
+        vehicle: object = None,
         base_gains: object = None,
         loops: Sequence[str] | None = None,
         duration_s: float = 20.0,
@@ -334,13 +343,18 @@ class UUVStepEnv(GainTuningEnv):
         objective: object = None,
         noise_seed: int = 0,
     ) -> None:
+        veh, plant = resolve_vehicle(vehicle, plant, type(self).__name__)
+        check_choice(dof, "dof", type(self).__name__, DOFS)
+        if amplitude is None and vehicle is not None:
+            amplitude = veh.step_size(dof)
         task = StepTask(dof=dof, amplitude=amplitude, t_step_s=t_step_s, duration_s=duration_s)
         self.dof = task.dof
         super().__init__(
             task=task,
             loops=(dof,) if loops is None else loops,
             base_gains=base_gains,
-            default_base=default_base_gains(dof),
+            default_base=veh.base_gains(dof),
+            vehicle=veh,
             dt=dt,
             plant=plant,
             record_trail=record_trail,
@@ -434,12 +448,13 @@ class UUVSquareEnv(GainTuningEnv):
     def __init__(
         self,
         *,
+        vehicle: object = None,
         base_gains: object = None,
         loops: Sequence[str] | None = None,
         max_duration_s: float = 100.0,
-        waypoints: Sequence[Sequence[float]] = PAPER_WAYPOINTS,
-        switch_radius: float = 0.2,
-        final_radius: float = 0.1,
+        waypoints: Sequence[Sequence[float]] | None = None,
+        switch_radius: float | None = None,
+        final_radius: float | None = None,
         dt: float = DEFAULT_DT,
         plant: PlantConfig | None = None,
         record_trail: bool = False,
@@ -450,17 +465,16 @@ class UUVSquareEnv(GainTuningEnv):
         objective: object = None,
         noise_seed: int = 0,
     ) -> None:
-        task = SquareTask(
-            waypoints=tuple(tuple(w) for w in waypoints),
-            switch_radius=switch_radius,
-            final_radius=final_radius,
-            max_duration_s=max_duration_s,
+        veh, plant = resolve_vehicle(vehicle, plant, type(self).__name__)
+        task = veh.square_task(
+            max_duration_s=max_duration_s, waypoints=waypoints, switch_radius=switch_radius, final_radius=final_radius
         )
         super().__init__(
             task=task,
             loops=DOFS if loops is None else loops,
             base_gains=base_gains,
-            default_base=default_base_gains(None),
+            default_base=veh.base_gains(None),
+            vehicle=veh,
             dt=dt,
             plant=plant,
             record_trail=record_trail,

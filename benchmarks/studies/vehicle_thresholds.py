@@ -1,0 +1,95 @@
+"""A vehicle's stop thresholds by the rule the paper's own follow (docs/vehicles.md section 3.3).
+
+Run ``python -m benchmarks.studies.vehicle_thresholds --vehicle bluerov2-heavy``. The paper's step
+thresholds are the IAEs an earlier tuning of each stage reached, truncated to 3 decimals and
+rounded up to 2 (docs/model.md section 6.6), and its square threshold 6e21 is about what its staged
+gains score on the square. The same rule, on development seeds that no reported run uses
+(default 100-103, four runs as the paper's):
+
+* each step threshold is the median over the seeds of the best IAE the paper's optimiser
+  (``gp-bo``, MATLAB ``bayesopt``'s counterpart) reaches in that stage of ``<vehicle>-staged``
+  run to its full budget, rounded up to 2 decimals;
+* the square threshold is the median over the seeds of the eTxIAE of those staged gains on the
+  square at the tuning cap (100 s), rounded up to one significant digit, if the median run
+  completes the square within the cap; otherwise none (a threshold that unfinished squares could
+  reach would stop a run on gains that do not complete the path).
+
+``--vehicle vita1`` applies the rule to VITA-1, whose thresholds the paper gives, as a check of
+the rule. Prints one table and the TOML line to paste into the vehicle file's ``[tuning]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+
+import numpy as np
+
+from tuners.catalogue import staged_plan
+from tuners.closing import closing_evaluation
+from tuners.runner import run_plan
+from uuv_envs.gains import DOFS
+from uuv_envs.toml_text import toml_value
+from uuv_envs.vehicles import get_vehicle
+
+#: The tuning cap of the simultaneous plans, s.
+TUNING_CAP_S = 100.0
+
+
+def round_up(value: float, decimals: int) -> float:
+    """``value`` truncated to ``decimals + 1`` decimals, then rounded up to ``decimals`` (the paper's rounding)."""
+    truncated = math.floor(value * 10 ** (decimals + 1)) / 10 ** (decimals + 1)
+    return math.ceil(truncated * 10**decimals - 1e-9) / 10**decimals
+
+
+def round_up_significant(value: float) -> float:
+    """``value`` rounded up to one significant digit (5.5e21 -> 6e21)."""
+    e = math.floor(math.log10(value))
+    return math.ceil(value / 10**e - 1e-12) * 10**e
+
+
+def derive(vehicle: str, seeds: list[int], optimizer: str = "gp-bo") -> dict[str, object]:
+    """Run the staged plan to its budget on each seed and apply the rule (module docstring)."""
+    veh = get_vehicle(vehicle)
+    plan = staged_plan(vehicle).without_thresholds()
+    best: dict[str, list[float]] = {d: [] for d in DOFS}
+    square: list[tuple[float, bool, float]] = []
+    for s in seeds:
+        res = run_plan(plan, optimizer, seed=s, closing_cap_s=None)
+        for st in res.stages:
+            best[st.stage].append(st.best_cost)
+        c = closing_evaluation(np.asarray(res.final_gains), "tuned", cap_s=TUNING_CAP_S, vehicle=vehicle)
+        square.append((c.cost, c.completed, c.completion_time_s))
+        print(f"seed {s}: " + ", ".join(f"{st.stage} {st.best_cost:.4f}" for st in res.stages)
+              + f"; square ln eTxIAE {c.log_cost:.2f}, completed {c.completed} ({c.completion_time_s:.1f} s)", flush=True)
+    thresholds: dict[str, float] = {d: round_up(statistics.median(best[d]), 2) for d in DOFS}
+    costs = sorted(square)
+    mid = costs[(len(costs) - 1) // 2]  # the lower median: a run's own cost
+    if mid[1]:
+        thresholds["square"] = round_up_significant(mid[0])
+    return {"vehicle": veh.name, "seeds": seeds, "best": best, "square": square, "thresholds": thresholds,
+            "given": dict(veh.thresholds)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.studies.vehicle_thresholds", description=__doc__.splitlines()[0])
+    parser.add_argument("--vehicle", default="bluerov2-heavy")
+    parser.add_argument("--seeds", default="100,101,102,103", help="development seeds (default 100-103)")
+    parser.add_argument("--optimizer", default="gp-bo")
+    args = parser.parse_args(argv)
+    seeds = [int(s) for s in args.seeds.split(",")]
+    out = derive(args.vehicle, seeds, args.optimizer)
+    print(f"\n{'stage':<8} {'median best':>12} {'rule':>10} {'in the file':>12}")
+    for d in DOFS:
+        given = out["given"].get(d)
+        print(f"{d:<8} {statistics.median(out['best'][d]):>12.4f} {out['thresholds'][d]:>10.2f} "
+              f"{'-' if given is None else f'{given:.2f}':>12}")
+    sq = out["thresholds"].get("square")
+    print(f"{'square':<8} {'':>12} {'-' if sq is None else f'{sq:.0e}':>10} {out['given'].get('square', '-')!s:>12}")
+    print("\nthresholds = " + toml_value(out["thresholds"]))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

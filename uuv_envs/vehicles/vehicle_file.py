@@ -1,0 +1,338 @@
+"""Vehicle files: a :class:`~uuv_envs.vehicles.Vehicle` as TOML, the shipped vehicles, and lookup by name or path.
+
+The format (docs/vehicles.md has the whole of it, with the meaning and unit of every field)::
+
+    name = "my-rov"
+    description = "one line"
+
+    [rigid_body]      # mass_kg, inertia_kgm2 (3, principal, about the body origin), r_g_m (3)
+    [hydrostatics]    # gravity_mps2, volume_m3, water_density_kgpm3, r_b_m (3)
+    [hydrodynamics]   # added_mass, linear_damping, quadratic_damping (6 each, diagonal)
+    [thrusters]       # positions_m and orientations_deg (one [x, y, z] and [roll, pitch, yaw] per
+                      # thruster), max_thrust_n, min_thrust_n, time_constant_s
+    [tasks]           # step_sizes = { x = 3.0, ..., yaw = 5.0 }, waypoints, switch_radius, final_radius
+    [tuning]          # search_box = { x = [[kp lo, hi], [ki lo, hi], [kd lo, hi]], ... },
+                      # manual_gains = { x = [kp, ki, kd], ... }, thresholds = { x = ..., square = ... }
+    [sources]         # "rigid_body" = "where these numbers come from", "thrusters.max_thrust_n" = "..."
+
+Every field is checked when the file is read, and an error names the file, the table and the
+field. Unknown tables and fields are refused (with a "did you mean"), so a misspelt field is
+never silently replaced by a default.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import tomllib
+from collections.abc import Mapping
+from importlib.resources import files
+from pathlib import Path
+from typing import Any
+
+from uuv_envs.fileio import atomic_write_text
+from uuv_envs.gains import DOFS, TERMS
+from uuv_envs.params import ThrusterParams, VehicleParams
+from uuv_envs.toml_text import toml_value
+from uuv_envs.validation import check_bool, check_real, check_vector, did_you_mean
+from uuv_envs.vehicles.vehicle import THRESHOLD_KEYS, Vehicle
+
+__all__ = ["VEHICLE_NAMES", "DEFAULT_VEHICLE", "get_vehicle", "load_vehicle", "vehicle_from_dict", "vehicle_to_toml",
+           "save_vehicle", "is_vehicle_path", "vehicle_spec"]
+
+#: The shipped vehicles (``uuv_envs/vehicles/<name>.toml``).
+VEHICLE_NAMES: tuple[str, ...] = ("vita1", "bluerov2-heavy")
+#: The vehicle of the paper, and of every environment that is not given one.
+DEFAULT_VEHICLE = "vita1"
+
+# table -> field -> (kind, required); kinds: "pos" real > 0, "nonneg" real >= 0, "real", "v3", "v6+" (6 reals >= 0),
+# "rows3" (rows of 3 reals), "bool", "vec" (a free-length vector of reals >= 0)
+_FIELDS: dict[str, dict[str, tuple[str, bool]]] = {
+    "rigid_body": {"mass_kg": ("pos", True), "inertia_kgm2": ("v3+", True), "r_g_m": ("v3", True),
+                   "quaternion_gain": ("nonneg", False)},
+    "hydrostatics": {"gravity_mps2": ("pos", True), "volume_m3": ("pos", True), "water_density_kgpm3": ("pos", True),
+                     "r_b_m": ("v3", True)},
+    "hydrodynamics": {"added_mass": ("v6+", True), "linear_damping": ("v6+", True), "quadratic_damping": ("v6+", True)},
+    "thrusters": {"positions_m": ("rows3", True), "orientations_deg": ("rows3", True), "max_thrust_n": ("real", True),
+                  "min_thrust_n": ("real", True), "time_constant_s": ("pos", True), "effectiveness": ("vec", False),
+                  "reallocate": ("bool", False)},
+    "tasks": {"step_sizes": ("dofs", True), "waypoints": ("rows6", True), "switch_radius": ("nonneg", True),
+              "final_radius": ("nonneg", True)},
+    "tuning": {"search_box": ("box", True), "manual_gains": ("gains", True), "thresholds": ("thresholds", False)},
+}
+_TOP = ("name", "description", *_FIELDS, "sources")
+
+
+def _unknown(keys: Any, known: Any, where: str) -> None:
+    for key in keys:
+        if key not in known:
+            raise ValueError(
+                f"{where} has an unknown field {key!r}; its fields are {', '.join(map(repr, known))}."
+                + did_you_mean(str(key), known)
+            )
+
+
+def _dof_table(value: Any, name: str, owner: str, row: int | None) -> dict[str, Any]:
+    """A ``{ x = ..., ..., yaw = ... }`` table with all six DOFs (each a real, or ``row`` reals / (low, high) pairs)."""
+    if not isinstance(value, Mapping):
+        raise TypeError(f"The {name!r} field of {owner} must be a table with keys {', '.join(DOFS)}. Got {value!r} instead.")
+    _unknown(value, DOFS, f"The {name!r} table of {owner}")
+    missing = [d for d in DOFS if d not in value]
+    if missing:
+        raise ValueError(f"The {name!r} table of {owner} must give every loop; it lacks {', '.join(map(repr, missing))}.")
+    return {d: value[d] for d in DOFS}
+
+
+def _field(kind: str, value: Any, name: str, owner: str) -> Any:
+    """Check one field of a vehicle file and return it in the form the dataclasses take."""
+    if kind == "pos":
+        return check_real(value, name, owner, low=0.0, low_open=True)
+    if kind == "nonneg":
+        return check_real(value, name, owner, low=0.0)
+    if kind == "real":
+        return check_real(value, name, owner)
+    if kind == "bool":
+        return check_bool(value, name, owner)
+    if kind in ("v3", "v3+"):
+        return check_vector(value, name, owner, 3, low=0.0 if kind == "v3+" else None, low_open=kind == "v3+")
+    if kind == "v6+":
+        return check_vector(value, name, owner, 6, low=0.0)
+    if kind == "vec":
+        if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
+            raise TypeError(f"The {name!r} field of {owner} must be an array of reals. Got {value!r} instead.")
+        return check_vector(value, name, owner, len(value), low=0.0)
+    if kind in ("rows3", "rows6"):
+        n = 3 if kind == "rows3" else 6
+        if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)) or not value:
+            raise (TypeError if not isinstance(value, (list, tuple)) else ValueError)(
+                f"The {name!r} field of {owner} must be a non-empty array of [{n} reals] rows. Got {value!r} instead."
+            )
+        return tuple(check_vector(r, f"{name}[{i}]", owner, n) for i, r in enumerate(value))
+    if kind == "dofs":
+        t = _dof_table(value, name, owner, None)
+        return tuple(check_real(t[d], f"{name}.{d}", owner) for d in DOFS)
+    if kind == "gains":
+        t = _dof_table(value, name, owner, 3)
+        return tuple(g for d in DOFS for g in check_vector(t[d], f"{name}.{d}", owner, 3))
+    if kind == "box":
+        t = _dof_table(value, name, owner, 3)
+        rows = []
+        for d in DOFS:
+            r = t[d]
+            if isinstance(r, (str, bytes)) or not isinstance(r, (list, tuple)) or len(r) != 3:
+                raise ValueError(
+                    f"The '{name}.{d}' field of {owner} must be 3 [low, high] rows (kp, ki, kd). Got {r!r} instead."
+                )
+            rows += [check_vector(pair, f"{name}.{d}.{t_}", owner, 2) for t_, pair in zip(TERMS, r)]
+        return tuple(rows)
+    if kind == "thresholds":
+        if not isinstance(value, Mapping):
+            raise TypeError(f"The {name!r} field of {owner} must be a table. Got {value!r} instead.")
+        _unknown(value, THRESHOLD_KEYS, f"The {name!r} table of {owner}")
+        return {k: check_real(v, f"{name}.{k}", owner, low=0.0, low_open=True) for k, v in value.items()}
+    raise AssertionError(kind)
+
+
+def vehicle_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Vehicle:
+    """Build a :class:`Vehicle` from the parsed TOML of a vehicle file (``source`` names it in errors).
+
+    Raises
+    ------
+    TypeError
+        For a field of the wrong type.
+    ValueError
+        For a missing, unknown or out-of-range field, or a thruster layout that does not span the
+        6 DOFs; the message names the file, the table and the field.
+    """
+    where = f"vehicle file {source!r}"
+    if not isinstance(data, Mapping):
+        raise TypeError(f"The content of {where} must be a table. Got {data!r} instead.")
+    _unknown(data, _TOP, f"The top level of {where}")
+    for key in ("name", *_FIELDS):
+        if key not in data:
+            raise ValueError(f"The {where} lacks {'the field' if key == 'name' else 'the table'} {key!r}.")
+    parsed: dict[str, dict[str, Any]] = {}
+    for table, spec in _FIELDS.items():
+        owner = f"[{table}] of {where}"
+        value = data[table]
+        if not isinstance(value, Mapping):
+            raise TypeError(f"The {table!r} entry of {where} must be a table ([{table}]). Got {value!r} instead.")
+        _unknown(value, spec, f"The table [{table}] of {where}")
+        missing = [k for k, (_, req) in spec.items() if req and k not in value]
+        if missing:
+            raise ValueError(f"The table [{table}] of {where} lacks {', '.join(map(repr, missing))}.")
+        parsed[table] = {k: _field(spec[k][0], v, k, owner) for k, v in value.items()}
+    sources = data.get("sources", {})
+    if not isinstance(sources, Mapping):
+        raise TypeError(f"The 'sources' entry of {where} must be a table ([sources]). Got {sources!r} instead.")
+    for key, text in sources.items():
+        table, _, fld = key.partition(".")
+        if table not in _FIELDS or (fld and fld not in _FIELDS[table]):
+            known = list(_FIELDS) + [f"{t}.{f}" for t, spec in _FIELDS.items() for f in spec]
+            raise ValueError(
+                f"The [sources] of {where} cite {key!r}, which is neither a table nor a field of the file."
+                + did_you_mean(key, known)
+            )
+        if not isinstance(text, str):
+            raise TypeError(f"The source {key!r} in [sources] of {where} must be a str. Got {text!r} instead.")
+    try:
+        body = VehicleParams(**parsed["rigid_body"], **parsed["hydrostatics"], **parsed["hydrodynamics"])
+    except (TypeError, ValueError) as exc:
+        raise type(exc)(f"The body of {where}: {exc}") from None
+    th = dict(parsed["thrusters"])
+    n = len(th["positions_m"])
+    if len(th["orientations_deg"]) != n or len(th.get("effectiveness", (1.0,) * n)) != n:
+        raise ValueError(
+            f"The table [thrusters] of {where} must give one entry per thruster in 'positions_m', 'orientations_deg' "
+            f"(and 'effectiveness'). Got {n} positions and {len(th['orientations_deg'])} orientations."
+        )
+    th.setdefault("effectiveness", (1.0,) * n)
+    try:
+        thrusters = ThrusterParams(**th)
+    except (TypeError, ValueError) as exc:
+        raise type(exc)(f"The table [thrusters] of {where}: {exc}") from None
+    tasks, tuning = parsed["tasks"], parsed["tuning"]
+    try:
+        return Vehicle(
+            name=data["name"],
+            description=data.get("description", ""),
+            body=body,
+            thrusters=thrusters,
+            step_sizes=tasks["step_sizes"],
+            waypoints=tasks["waypoints"],
+            switch_radius=tasks["switch_radius"],
+            final_radius=tasks["final_radius"],
+            search_box=tuning["search_box"],
+            manual_gains=tuning["manual_gains"],
+            thresholds=tuning.get("thresholds", {}),
+            sources=dict(sources),
+        )
+    except (TypeError, ValueError) as exc:
+        raise type(exc)(f"The {where}: {exc}") from None
+
+
+def load_vehicle(path: str | os.PathLike[str]) -> Vehicle:
+    """Read a vehicle file.
+
+    Raises
+    ------
+    FileNotFoundError
+        If there is no such file.
+    ValueError
+        If it is not valid TOML or not a valid vehicle (:func:`vehicle_from_dict`).
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise FileNotFoundError(f"The vehicle file {str(path)!r} does not exist.") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"The vehicle file {str(path)!r} is not valid TOML: {exc}.") from None
+    return vehicle_from_dict(data, source=str(path))
+
+
+@functools.cache
+def _shipped(name: str) -> Vehicle:
+    text = files("uuv_envs.vehicles").joinpath(f"{name}.toml").read_text(encoding="utf-8")
+    return vehicle_from_dict(tomllib.loads(text), source=f"uuv_envs/vehicles/{name}.toml")
+
+
+def is_vehicle_path(spec: object) -> bool:
+    """True if ``spec`` names a vehicle file (a path ending in ``.toml``, in any case)."""
+    return isinstance(spec, os.PathLike) or (isinstance(spec, str) and spec.lower().endswith(".toml"))
+
+
+def get_vehicle(spec: object = None, owner: str = "get_vehicle") -> Vehicle:
+    """The vehicle ``spec`` names: None (VITA-1), a shipped name (:data:`VEHICLE_NAMES`), a ``.toml`` path or a Vehicle.
+
+    Raises
+    ------
+    TypeError
+        For anything else than these types.
+    ValueError
+        For an unknown name (with a "did you mean") or an invalid file.
+    """
+    if spec is None:
+        return _shipped(DEFAULT_VEHICLE)
+    if isinstance(spec, Vehicle):
+        return spec
+    if is_vehicle_path(spec):
+        return load_vehicle(spec)  # type: ignore[arg-type]
+    if not isinstance(spec, str):
+        raise TypeError(
+            f"The 'vehicle' parameter of {owner} must be a vehicle name, a path to a .toml vehicle file, a Vehicle or "
+            f"None. Got {spec!r} instead."
+        )
+    if spec in VEHICLE_NAMES:
+        return _shipped(spec)
+    raise ValueError(
+        f"The 'vehicle' parameter of {owner} must be one of {', '.join(map(repr, VEHICLE_NAMES))} or a path to a "
+        f".toml vehicle file. Got {spec!r} instead." + did_you_mean(spec, VEHICLE_NAMES)
+    )
+
+
+def vehicle_spec(spec: object) -> str | None:
+    """What a plan or a record stores for ``spec``: None, a shipped name or a file path (as a str).
+
+    A :class:`Vehicle` object has no name to store unless it is a shipped one, so it is refused.
+    """
+    if spec is None or (isinstance(spec, str) and spec in VEHICLE_NAMES):
+        return spec
+    if is_vehicle_path(spec):
+        return os.fspath(spec)  # type: ignore[arg-type]
+    if isinstance(spec, Vehicle) and spec.name in VEHICLE_NAMES and spec == _shipped(spec.name):
+        return spec.name
+    get_vehicle(spec, "vehicle_spec")  # the error for an unknown name or a wrong type
+    raise TypeError(
+        f"The 'vehicle' parameter of vehicle_spec must be a vehicle name or a .toml path to be stored. Got {spec!r} "
+        f"instead; save it with uuv_envs.vehicles.save_vehicle and give the path."
+    )
+
+
+def _dof_rows(values: tuple[float, ...], per: int) -> dict[str, Any]:
+    return {d: list(values[per * i : per * i + per]) for i, d in enumerate(DOFS)}
+
+
+def vehicle_to_toml(vehicle: Vehicle) -> str:
+    """The vehicle file text of ``vehicle`` (what :func:`load_vehicle` reads back to an equal Vehicle)."""
+    b, th = vehicle.body, vehicle.thrusters
+    tables: dict[str, dict[str, Any]] = {
+        "rigid_body": {"mass_kg": b.mass_kg, "inertia_kgm2": list(b.inertia_kgm2), "r_g_m": list(b.r_g_m),
+                       "quaternion_gain": b.quaternion_gain},
+        "hydrostatics": {"gravity_mps2": b.gravity_mps2, "volume_m3": b.volume_m3,
+                         "water_density_kgpm3": b.water_density_kgpm3, "r_b_m": list(b.r_b_m)},
+        "hydrodynamics": {"added_mass": list(b.added_mass), "linear_damping": list(b.linear_damping),
+                          "quadratic_damping": list(b.quadratic_damping)},
+        "thrusters": {"positions_m": [list(r) for r in th.positions_m],
+                      "orientations_deg": [list(r) for r in th.orientations_deg],
+                      "max_thrust_n": th.max_thrust_n, "min_thrust_n": th.min_thrust_n,
+                      "time_constant_s": th.time_constant_s, "effectiveness": list(th.effectiveness),
+                      "reallocate": th.reallocate},
+        "tasks": {"step_sizes": dict(zip(DOFS, vehicle.step_sizes)), "waypoints": [list(w) for w in vehicle.waypoints],
+                  "switch_radius": vehicle.switch_radius, "final_radius": vehicle.final_radius},
+        "tuning": {"search_box": {d: [list(vehicle.search_box[3 * i + k]) for k in range(3)] for i, d in enumerate(DOFS)},
+                   "manual_gains": _dof_rows(vehicle.manual_gains, 3)},
+    }
+    if vehicle.thresholds:
+        tables["tuning"]["thresholds"] = dict(vehicle.thresholds)
+    lines = [f"name = {toml_value(vehicle.name)}", f"description = {toml_value(vehicle.description)}", ""]
+    for table, values in tables.items():
+        lines.append(f"[{table}]")
+        lines += [f"{k} = {toml_value(v)}" for k, v in values.items()]
+        lines.append("")
+    if vehicle.sources:
+        lines.append("[sources]")
+        lines += [f"{toml_value(k)} = {toml_value(v)}" for k, v in vehicle.sources.items()]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def save_vehicle(vehicle: Vehicle, path: str | os.PathLike[str]) -> Path:
+    """Write ``vehicle`` to ``path`` as a vehicle file (atomically) and return the path."""
+    if not isinstance(vehicle, Vehicle):
+        raise TypeError(f"The 'vehicle' parameter of save_vehicle must be a Vehicle. Got {vehicle!r} instead.")
+    p = Path(path)
+    atomic_write_text(p, vehicle_to_toml(vehicle))
+    return p
