@@ -10,11 +10,11 @@ TORCH := torch==2.13.0
 # PyTorch's own CPU wheel index (pytorch.org's install page): on Linux, PyPI's torch is the CUDA
 # build with about 20 nvidia packages (GBs).
 TORCH_CPU_INDEX ?= https://download.pytorch.org/whl/cpu
-EXTRAS := dev,rl,dask,dfo,botorch,analysis
+EXTRAS := dev,rl,dask,dfo,botorch,analysis,dashboard
 CORE_STAMP := $(VENV)/.installed-core
 TEST_STAMP := $(VENV)/.installed-test
 
-.PHONY: run test bench lint clean
+.PHONY: run test bench lint clean browser
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -40,12 +40,21 @@ $(TEST_STAMP): $(CORE_STAMP)
 	$(PIP) install --quiet -c $(VENV)/torch-constraint.txt -e '.[$(EXTRAS)]'
 	touch $@
 
+# The HTML report's test opens the page in headless Chromium: Debian's chromium and chromium-driver
+# (tests/benchmarks/test_html_report.py), installed here when apt-get can (root on Debian or Ubuntu).
+browser:
+	@if command -v chromium >/dev/null && command -v chromedriver >/dev/null; then :; \
+	elif command -v apt-get >/dev/null && [ "$$(id -u)" = 0 ]; then \
+		DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium chromium-driver >/dev/null \
+		|| { apt-get update -q >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium chromium-driver >/dev/null; }; \
+	else echo "browser: install chromium and its chromedriver for the HTML report's test"; fi
+
 run: $(CORE_STAMP)
 	$(VENV)/bin/uuv-tune --plan paper-staged --optimizer gp-bo --seed 0 --out runs/
 
 # two pytest workers (pytest-xdist), one per core; a test file stays on one worker, so that its
 # module fixtures (the nevergrad probe, the quick grids) run once
-test: $(TEST_STAMP)
+test: $(TEST_STAMP) browser
 	UUV_REQUIRE_EXTRAS=1 $(PY) -m pytest -q -n 2 --dist loadfile
 
 bench: $(TEST_STAMP)

@@ -66,6 +66,9 @@ def _parse_run(argv: Sequence[str]) -> argparse.Namespace:
     p.add_argument("--rerun-stale", action="store_true",
                    help="rerun runs whose records were made by other code (another source hash); their old "
                    "records are moved into records/stale/. Without it they are reused, with a warning")
+    p.add_argument("--storage", default=None, metavar="URL",
+                   help="also write every run's stages as Optuna studies <run key>/<stage> in this RDB storage, "
+                   "e.g. sqlite:///grid.db, for optuna-dashboard (default: none)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p.parse_args(argv), p
 
@@ -180,7 +183,15 @@ def _check(args: argparse.Namespace, parser: argparse.ArgumentParser):
         except ValueError as exc:
             parser.error(str(exc))
     specs = make_grid(optimizers, plans, seeds, budget_scale=scale, options=options, full_budget=args.full_budget)
-    return specs, store, client
+    studies = None
+    if args.storage is not None:  # opened now: a bad URL fails before any run
+        from benchmarks.studies_db import GridStudies
+
+        try:
+            studies = GridStudies(args.storage)
+        except (TypeError, ValueError, ImportError) as exc:
+            parser.error(f"--storage: {exc}")
+    return specs, store, client, studies
 
 
 def vehicle_plans(plans: list[str], vehicles: list[str], out: Path) -> list[str]:
@@ -247,7 +258,7 @@ def _resume_command(argv: Sequence[str]) -> str:
 
 def _run(argv: Sequence[str]) -> int:
     args, parser = _parse_run(argv)
-    specs, store, client = _check(args, parser)
+    specs, store, client, studies = _check(args, parser)
     from benchmarks.execute import pending, run_grid
     from benchmarks.provenance import is_stale, provenance
     from benchmarks.report import build_report
@@ -275,9 +286,15 @@ def _run(argv: Sequence[str]) -> int:
     t0 = time.perf_counter()
     bar = None
     new: list[dict] = []
+    if studies is not None:  # the runs finished earlier first (written only if missing)
+        for r in scan.records:
+            if r.key in keys and r.key not in moved:
+                studies.write(r.record)
 
     def on_record(rec):
         new.append(rec)
+        if studies is not None:
+            studies.write(rec)
         if bar is not None:
             s = rec["spec"]
             bar.set_postfix_str(f"{s['plan']}/{s['optimizer']}/seed{s['seed']}: {rec['status']}", refresh=False)
@@ -315,6 +332,8 @@ def _run(argv: Sequence[str]) -> int:
         return EXIT_INTERRUPTED
     failed_new = [r for r in new if r["status"] != "ok"]
     print(f"{len(new)} runs in {time.perf_counter() - t0:.1f} s ({len(failed_new)} failed); report: {path}")
+    if studies is not None:
+        print(f"Optuna studies of {studies.written} runs in {args.storage}: optuna-dashboard {shlex.quote(args.storage)}")
     failed_all = [s for s in specs if store.status(s.key) == "failed"]
     if failed_all:
         print(f"uuv-bench: {len(failed_all)} of {len(specs)} runs failed; each traceback is in the 'traceback' field "
@@ -332,6 +351,7 @@ def _report(argv: Sequence[str]) -> int:
 
     p = argparse.ArgumentParser(prog="uuv-bench report", description="Regenerate the report from the run records.")
     p.add_argument("folder", type=Path, help="a benchmark output folder (holding records/)")
+    p.add_argument("--html", action="store_true", help="also write summary.html: the report as one self-contained page")
     args = p.parse_args(argv)
     if not (args.folder / "records").is_dir():
         p.error(f"{str(args.folder)!r} holds no records/ folder; run uuv-bench --out {args.folder} first.")
@@ -343,7 +363,10 @@ def _report(argv: Sequence[str]) -> int:
         where = f"moved to {d.moved_to}" if d.moved_to else "could not be moved"
         print(f"uuv-bench report: damaged record {d.name} ({d.reason}); {where}; left out of the report.",
               file=sys.stderr)
-    print(build_report(args.folder))
+    path = build_report(args.folder, html=args.html)
+    print(path)
+    if args.html:
+        print(path.with_suffix(".html"))
     return 0
 
 

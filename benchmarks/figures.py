@@ -168,17 +168,26 @@ def ecdf_figure(runs: list[Run], plan: str) -> Figure | None:
 
 
 def winrate_figure(opts: list[str], rate: np.ndarray) -> Figure:
-    """Heat map of the win-rate matrix (row over column)."""
-    fig = Figure(figsize=(1.2 * len(opts) + 2, 1.0 * len(opts) + 1.5), layout="constrained")
+    """Heat map of the win-rate matrix (row over column).
+
+    Up to :data:`INLINE_LEGEND_MAX` optimisers get large cells with their rates written in; more get
+    small cells, colour only (the numbers are in ``winrate.csv``), so that 40 names stay legible.
+    """
+    n = len(opts)
+    few = n <= INLINE_LEGEND_MAX
+    cell = 1.1 if few else 0.32
+    fig = Figure(figsize=(cell * n + 3.5, cell * n + 2.5), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
     im = ax.imshow(rate, vmin=0, vmax=1, cmap="RdBu")
-    ax.set_xticks(range(len(opts)), opts, rotation=30)
-    ax.set_yticks(range(len(opts)), opts)
-    for i in range(len(opts)):
-        for j in range(len(opts)):
-            if i != j and np.isfinite(rate[i, j]):
-                ax.text(j, i, f"{rate[i, j]:.2f}", ha="center", va="center", fontsize=8)
+    size = 9 if few else 7
+    ax.set_xticks(range(n), opts, rotation=30 if few else 90, ha="right" if few else "center", fontsize=size)
+    ax.set_yticks(range(n), opts, fontsize=size)
+    if few:
+        for i in range(n):
+            for j in range(n):
+                if i != j and np.isfinite(rate[i, j]):
+                    ax.text(j, i, f"{rate[i, j]:.2f}", ha="center", va="center", fontsize=8)
     ax.set_title("win rate of row over column")
     fig.colorbar(im, ax=ax, shrink=0.8)
     return fig

@@ -123,6 +123,31 @@ class RunSpec:
             del fields["full_budget"]
         return fields
 
+    def plan_as_run(self) -> Any:
+        """The :class:`tuners.Plan` this spec runs: its plan, budget scale and full budget applied.
+
+        Raises
+        ------
+        ValueError
+            If the plan is unknown, or a plan file changed after the grid was made (its digest).
+        """
+        from tuners.plans import get_plan
+
+        plan = get_plan(self.plan)
+        if self.plan_digest is not None and plan_digest(plan) != self.plan_digest:
+            raise ValueError(f"The plan file {self.plan!r} changed after the grid was made (its content's digest is "
+                             f"{plan_digest(plan)}, the run's {self.plan_digest}); run uuv-bench again.")
+        if self.budget_scale != 1.0:
+            plan = plan.with_budget_scale(self.budget_scale, minimum=4)
+        if self.full_budget:
+            plan = plan.without_thresholds()
+        return plan
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> RunSpec:
+        """The spec a record stores (:meth:`to_dict`)."""
+        return cls(**d)
+
     @property
     def key(self) -> str:
         """A file-safe key derived from the whole configuration (:meth:`to_dict`)."""
@@ -211,7 +236,6 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
     """Execute one run and return its record (``status`` ``'ok'`` or ``'failed'``); never raises."""
     from benchmarks.provenance import provenance
     from tuners import run_plan
-    from tuners.plans import get_plan
 
     t0 = time.time()
     record: dict[str, Any] = {
@@ -222,14 +246,7 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
         "provenance": provenance(),
     }
     try:
-        plan = get_plan(spec.plan)
-        if spec.plan_digest is not None and plan_digest(plan) != spec.plan_digest:
-            raise ValueError(f"The plan file {spec.plan!r} changed after the grid was made (its content's digest is "
-                             f"{plan_digest(plan)}, the run's {spec.plan_digest}); run uuv-bench again.")
-        if spec.budget_scale != 1.0:
-            plan = plan.with_budget_scale(spec.budget_scale, minimum=4)
-        if spec.full_budget:
-            plan = plan.without_thresholds()
+        plan = spec.plan_as_run()
         result = run_plan(
             plan, _resolve_optimizer(spec.optimizer), seed=spec.seed, options=spec.options, closing_cap_s=spec.closing_cap_s
         )

@@ -47,6 +47,8 @@ CSV_FILES = (
     "winrate.csv",
     "runs.csv",
     "square_plans.csv",
+    "verdict_by_vehicle.csv",
+    "leaders_by_vehicle.csv",
 )
 
 CAN_AND_CANNOT = """\
@@ -286,13 +288,47 @@ def _machine_label(machine: dict[str, Any]) -> str:
             + (", ".join(blas) or "unknown"))
 
 
+def _names(cell: str) -> str:
+    return "none" if cell == "-" else cell
+
+
+def verdict_lines(verdict: T.Table, leaders: T.Table) -> list[str]:
+    """The verdict per vehicle, a few sentences each: which plan wins for which optimisers, and who leads each plan.
+
+    From :func:`benchmarks.tables.verdict_table` (two-sided rank-sum p < 0.05 on the closing ln eTxIAE) and
+    :func:`benchmarks.tables.leaders_table` (medians with bootstrap 95 % intervals). Markdown: one bullet
+    per vehicle, one sub-bullet per comparison and one for the leaders.
+    """
+    vh, vrows = verdict
+    lh, lrows = leaders
+    out: list[str] = []
+    vehicles = list(dict.fromkeys([r[0] for r in vrows] + [r[0] for r in lrows]))
+    for v in vehicles:
+        out.append(f"* **{v}**")
+        for r in vrows:
+            d = dict(zip(vh, r))
+            if d["vehicle"] == v:
+                out.append(f"    * against {d['other plan']}, {d['basis']}: the staged plan is better for "
+                           f"{_names(d['staged better'])}; alike for {_names(d['alike'])}; worse for "
+                           f"{_names(d['other better'])}.")
+        by_plan: dict[str, list[str]] = {}
+        for r in lrows:
+            d = dict(zip(lh, r))
+            if d["vehicle"] == v and int(d["rank"]) <= 2:
+                by_plan.setdefault(d["plan"], []).append(f"{d['optimizer']} {d['closing median ln eTxIAE [95% CI]']}")
+        if by_plan:
+            out.append("    * lowest median closing ln eTxIAE [95 % CI]: "
+                       + "; ".join(f"{plan}: {', '.join(t)}" for plan, t in by_plan.items()) + ".")
+    return out
+
+
 def _sentences(comparison: T.Table, success: T.Table) -> list[str]:
     out = []
     h, rows = comparison
     for r in rows:
         d = dict(zip(h, r))
         out.append(
-            f"* {d['optimizer']}, {d['staged plan']} against {d['other plan']} ({d['basis']}): ln eTxIAE, staged "
+            f"* {d['vehicle']}, {d['optimizer']}, {d['staged plan']} against {d['other plan']} ({d['basis']}): ln eTxIAE, staged "
             f"median {d['staged median ln eTxIAE']} against {d['other median ln eTxIAE']}; shift "
             f"{d['shift (staged - other) [95% CI]']}; P(a staged run beats the other) = "
             f"{d['P(staged better) [95% CI]']}; Mann-Whitney U = {d['U']}, two-sided p = {d['p-value']} "
@@ -331,11 +367,12 @@ def _write_figures(root: Path, runs: Sequence[Run], times: Any, dims: Sequence[i
     return figs
 
 
-def build_report(root: str | Path, *, figures: bool = True) -> Path:
+def build_report(root: str | Path, *, figures: bool = True, html: bool = False) -> Path:
     """Write ``summary.md``, the CSV files and the figures under ``root`` from ``root/records``.
 
     ``figures=False`` leaves the PNG figures out (they take most of the time: seconds per figure),
-    for a quick look at the tables.
+    for a quick look at the tables. ``html=True`` also writes ``summary.html``, the same report as
+    one self-contained page (:mod:`benchmarks.html_report`). Returns the Markdown file's path.
     """
     root = Path(root)
     store = RecordStore(root)
@@ -358,6 +395,8 @@ def build_report(root: str | Path, *, figures: bool = True) -> Path:
     problems, solvers, left_out = T.profile_problems(runs)
     comparison = T.plan_comparison_table(runs)
     square = T.square_table(runs)
+    verdict = T.verdict_table(comparison)
+    leaders = T.leaders_table(runs)
     opts, rate = T.winrate(runs)
     win = (["optimizer", *opts], [[o, *[f"{v:.3f}" for v in rate[i]]] for i, o in enumerate(opts)])
     run_rows = (
@@ -368,7 +407,7 @@ def build_report(root: str | Path, *, figures: bool = True) -> Path:
           r.tuned.log_cost if r.tuned else "", (r.provenance or {}).get("source_hash", "")] for r in runs],
     )
     tables = dict(zip(CSV_FILES, (perf, cost, targets, success, hits, anytime, dprof, pprof, comparison, scores, win,
-                                  run_rows, square)))
+                                  run_rows, square, verdict, leaders)))
     for name, (h, rows) in tables.items():
         _write_csv(root / name, h, rows)
 
@@ -391,11 +430,28 @@ def build_report(root: str | Path, *, figures: bool = True) -> Path:
         parts += [f"**{len(damaged)} damaged record file(s)** were moved into `records/damaged/` (kept, and their "
                   "runs rerun by the next `uuv-bench`): " + ", ".join(f"`{n}`" for n in damaged), ""]
     parts += [
+        "## Verdict",
+        "",
+        "Per vehicle, from the closing flights of the tuned gains (the paper's ln eTxIAE, 300 s cap; two-sided "
+        "rank-sum test, p < 0.05) and the optimisers' medians with bootstrap 95 % intervals:",
+        "",
+        *(verdict_lines(verdict, leaders) or ["* (no finished runs yet)"]),
+        "",
         "## Statistical results",
         "",
         f"Each interval is 95 %; bootstrap intervals are seeded ({N_BOOT} resamples). Regenerate with `{regen}`.",
         "",
         *(_sentences(comparison, success) or ["* (no run of both paper plans with one optimiser yet)"]),
+        "",
+        "## The verdict by vehicle",
+        "",
+        "Per vehicle and comparison, the optimisers for which the staged plan is better, alike or worse "
+        "(two-sided rank-sum test of the closing ln eTxIAE, p < 0.05; the rows of the staged-against-simultaneous "
+        "table below), then the optimisers ranked by their median closing ln eTxIAE on each plan.",
+        "",
+        _table(*verdict),
+        "",
+        _table(*leaders),
         "",
         "## What each test can and cannot show",
         "",
@@ -474,5 +530,11 @@ def build_report(root: str | Path, *, figures: bool = True) -> Path:
         parts += ["## Failed runs", "", "Tracebacks: the `traceback` field of each record file in `records/`.", "",
                   _table(["key", "error"], [[r["key"], r.get("error", "")] for r in failed]), ""]
     if figs:
-        parts += ["## Figures", ""] + [f"![{f}]({f})" for f in figs] + [""]
-    return atomic_write_text(root / "summary.md", "\n".join(parts))
+        parts += ["## Figures", ""] + [line for f in figs for line in (f"![{f}]({f})", "")]
+    text = "\n".join(parts)
+    path = atomic_write_text(root / "summary.md", text)
+    if html:
+        from benchmarks.html_report import write_html
+
+        write_html(root, text)
+    return path

@@ -151,6 +151,11 @@ class Run:
         return self.result.plan
 
     @property
+    def vehicle(self) -> str:
+        """The name of the vehicle the run flew (``'vita1'`` for records made before vehicles were data)."""
+        return self.result.vehicle
+
+    @property
     def n(self) -> int:
         return self.result.n_evaluations
 
@@ -214,6 +219,12 @@ def plans_of(runs: Iterable[Run]) -> list[str]:
     """Plans present, the paper's two first."""
     names = {r.plan for r in runs}
     return [p for p in (STAGED, SIMULTANEOUS) if p in names] + sorted(names - {STAGED, SIMULTANEOUS})
+
+
+def vehicles_of(runs: Iterable[Run]) -> list[str]:
+    """Vehicles present, VITA-1 first, then by name."""
+    names = {r.vehicle for r in runs}
+    return [v for v in ("vita1",) if v in names] + sorted(names - {"vita1"})
 
 
 def optimizers_of(runs: Iterable[Run]) -> list[str]:

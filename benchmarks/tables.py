@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from benchmarks.profiles import TAUS, Problem, data_profile, performance_profile, solve_times
-from benchmarks.runs import PLAN_LABEL, Run, optimizers_of, plans_of, stage_order, stage_problems
+from benchmarks.runs import PLAN_LABEL, Run, optimizers_of, plans_of, stage_order, stage_problems, vehicles_of
 from benchmarks.stats import (
     best_so_far_at,
     bootstrap_interval,
@@ -352,13 +352,52 @@ def _square_plans(runs: list[Run]) -> list[str]:
             if {st.env_id for r in runs if r.plan == p for st in r.stages} == {"UUVSquare"}]
 
 
+def _runs_to_budget(runs: list[Run], plan: str) -> bool:
+    """True if ``plan``'s runs have no threshold at all: every one ran its whole budget, as a full-budget run does."""
+    return all(st.cost_threshold is None for r in runs if r.plan == plan for st in r.result.stages)
+
+
 def _closing_values(runs: list[Run]) -> list[float]:
     return [r.tuned.log_cost for r in runs if r.tuned is not None]
 
 
-def _at_count(runs: list[Run], k: int) -> list[float]:
-    """The paper's ln eTxIAE of each square run's best gains after ``k`` evaluations (its last best if it stopped)."""
-    return [float(best_so_far_at(r.stages[0].curve, k, r.stages[0].budget)) for r in runs if r.stages[0].n]
+def _closing_at_count(runs: list[Run], k: int) -> list[float]:
+    """The closing ln eTxIAE of each square run's best gains after ``k`` evaluations (the paper's cost).
+
+    On the closing flight's scale, so that it stands beside the staged plan's closing: the run's own
+    closing when its best by ``k`` is its final best; the tuning value when those gains completed
+    the square within the tuning cap (the episode ends at completion, so the value is the closing
+    flight's, bit for bit); otherwise the gains are flown again on the vehicle's square with the run's
+    closing cap (an unfinished square's value at the 100 s tuning cap is far below its closing value
+    and would favour the simultaneous plan). Runs whose gains cannot be flown again (a vehicle file's
+    run, a square stage that tunes fewer than 18 gains) are left out.
+    """
+    from uuv_envs.gains import DOFS
+    from uuv_envs.vehicles import VEHICLE_NAMES
+
+    out = []
+    for r in runs:
+        st = r.result.stages[0]
+        evs = st.evaluations[:k]
+        if not evs or r.tuned is None:
+            continue
+        i = min(range(len(evs)), key=lambda j: (evs[j].log_cost, j))
+        if i == st.best_index:
+            out.append(float(r.tuned.log_cost))
+        elif evs[i].completed:
+            out.append(float(evs[i].log_cost))
+        elif tuple(st.loops) == DOFS and r.vehicle in VEHICLE_NAMES:
+            out.append(_fly(r.vehicle, evs[i].gains, r.tuned.cap_s))
+    return out
+
+
+def _fly(vehicle: str, gains: Sequence[float], cap_s: float) -> float:
+    """ln eTxIAE of ``gains`` on the shipped ``vehicle``'s square with a ``cap_s`` cap (the closing flight)."""
+    from uuv_envs import simulate
+    from uuv_envs.vehicles import get_vehicle
+
+    v = get_vehicle(vehicle)
+    return float(simulate(np.asarray(gains, dtype=float), v.square_task(max_duration_s=cap_s), plant=v.plant()).log_cost)
 
 
 def _comparison_row(opt: str, a_label: str, b_label: str, a: list[float], b: list[float],
@@ -374,23 +413,35 @@ def _comparison_row(opt: str, a_label: str, b_label: str, a: list[float], b: lis
     ]
 
 
+def _staged_plans(runs: list[Run]) -> tuple[str | None, str | None]:
+    """The staged plan of one vehicle's runs (``<prefix>-staged``) and its full-budget runs' plan, if present."""
+    from tuners.plan_model import FULL_BUDGET_SUFFIX
+
+    names = {r.plan for r in runs}
+    staged = sorted({p.removesuffix(FULL_BUDGET_SUFFIX) for p in names}
+                    & {p for p in {n.removesuffix(FULL_BUDGET_SUFFIX) for n in names} if p.endswith("-staged")})
+    if not staged:
+        return None, None
+    own = staged[0]
+    return (own if own in names else None), (own + FULL_BUDGET_SUFFIX if own + FULL_BUDGET_SUFFIX in names else None)
+
+
 def plan_comparison_table(runs: list[Run]) -> Table:
-    """The staged plan against each simultaneous plan present, per optimiser: the rank-sum test on ln eTxIAE.
+    """Per vehicle, its staged plan against each of its simultaneous plans, per optimiser: the rank-sum test on ln eTxIAE.
 
     Two bases:
 
-    * **own budgets**: ``paper-staged`` (900 evaluations, thresholds) against each square plan
-      with its threshold (1000, ``paper-simultaneous`` and ``paper-simultaneous-progress``): the
-      closing ln eTxIAE of the final 18 gains (the square flown with a 300 s cap). The staged plan
-      has the smaller budget, so a staged win is not an artefact of budget; a simultaneous win
-      would show.
-    * **equal counts** (when ``--full-budget`` runs are present): ``paper-staged-full-budget``
+    * **own budgets**: the staged plan (``paper-staged``, ``bluerov2-staged``: 900 evaluations,
+      thresholds) against each square plan of the same vehicle with its threshold (1000,
+      ``<prefix>-simultaneous`` and ``<prefix>-simultaneous-progress``): the closing ln eTxIAE of
+      the final 18 gains (the vehicle's square flown with a 300 s cap). The staged plan has the
+      smaller budget, so a staged win is not an artefact of budget; a simultaneous win would show.
+    * **equal counts** (when ``--full-budget`` runs are present): ``<prefix>-staged-full-budget``
       (all 900 evaluations) against each square plan's full-budget runs after the same
-      :data:`EQUAL_COUNT` = 900 evaluations: the paper's ln eTxIAE of the best gains found by
-      then. A square completed within the 100 s tuning cap has the same eTxIAE as its closing
-      flight (the episode ends at completion), so the two are on the same scale; an unfinished
-      square's 100 s value (about 100 or more) is below its closing value, which favours the
-      simultaneous plan, never the staged one.
+      :data:`EQUAL_COUNT` = 900 evaluations: the closing ln eTxIAE of the best gains found by
+      then (:func:`_closing_at_count`), on the same scale as the staged plan's closing flight. A
+      square plan without a threshold (the BlueROV2's: none of its runs can stop early) is its
+      own full-budget plan and is compared as run.
 
     Each row: Wilcoxon-Mann-Whitney two-sided, the probability that a staged run beats the other
     and the shift of medians, each with a seeded bootstrap 95 % interval. Evaluations used and
@@ -398,29 +449,83 @@ def plan_comparison_table(runs: list[Run]) -> Table:
     """
     from tuners.plan_model import FULL_BUDGET_SUFFIX
 
-    header = ["optimizer", "staged plan", "other plan", "basis", "n staged", "n other",
+    header = ["vehicle", "optimizer", "staged plan", "other plan", "basis", "n staged", "n other",
               "staged median ln eTxIAE", "other median ln eTxIAE", "shift (staged - other) [95% CI]",
               "P(staged better) [95% CI]", "U", "p-value", "evaluations used (median staged / other)",
               "wall [s] (median staged / other)"]
     rows = []
-    squares = _square_plans(runs)
-    full_staged = STAGED + FULL_BUDGET_SUFFIX
-    for opt in optimizers_of(runs):
-        mine = [r for r in runs if r.optimizer == opt]
-        staged = [r for r in mine if r.plan == STAGED and r.tuned is not None]
-        staged_full = [r for r in mine if r.plan == full_staged and r.tuned is not None]
-        for sq in squares:
-            other = [r for r in mine if r.plan == sq]
-            if sq.endswith(FULL_BUDGET_SUFFIX):
-                if staged_full and other:
-                    rows.append(_comparison_row(opt, full_staged, sq, _closing_values(staged_full),
-                                                _at_count(other, EQUAL_COUNT), staged_full, other,
-                                                f"equal counts ({EQUAL_COUNT} evaluations)"))
-            else:
-                other = [r for r in other if r.tuned is not None]
-                if staged and other:
-                    rows.append(_comparison_row(opt, STAGED, sq, _closing_values(staged), _closing_values(other),
-                                                staged, other, "own budgets (closing flight)"))
+    for vehicle in vehicles_of(runs):
+        of_vehicle = [r for r in runs if r.vehicle == vehicle]
+        own, full = _staged_plans(of_vehicle)
+        squares = _square_plans(of_vehicle)
+        for opt in optimizers_of(of_vehicle):
+            mine = [r for r in of_vehicle if r.optimizer == opt]
+            staged = [r for r in mine if r.plan == own and r.tuned is not None]
+            staged_full = [r for r in mine if r.plan == full and r.tuned is not None]
+            for sq in squares:
+                other = [r for r in mine if r.plan == sq]
+                if staged_full and other and not sq.endswith(FULL_BUDGET_SUFFIX) and _runs_to_budget(other, sq) \
+                        and sq + FULL_BUDGET_SUFFIX not in squares:
+                    rows.append([vehicle, *_comparison_row(opt, full, sq, _closing_values(staged_full),
+                                                           _closing_at_count(other, EQUAL_COUNT), staged_full, other,
+                                                           f"equal counts ({EQUAL_COUNT} evaluations)")])
+                if sq.endswith(FULL_BUDGET_SUFFIX):
+                    if staged_full and other:
+                        rows.append([vehicle, *_comparison_row(opt, full, sq, _closing_values(staged_full),
+                                                               _closing_at_count(other, EQUAL_COUNT), staged_full, other,
+                                                               f"equal counts ({EQUAL_COUNT} evaluations)")])
+                else:
+                    other = [r for r in other if r.tuned is not None]
+                    if staged and other:
+                        rows.append([vehicle, *_comparison_row(opt, own, sq, _closing_values(staged),
+                                                               _closing_values(other), staged, other,
+                                                               "own budgets (closing flight)")])
+    return header, rows
+
+
+def verdict_table(comparison: Table, alpha: float = 0.05) -> Table:
+    """Per vehicle and comparison basis, how many optimisers each side wins: the verdict in one row.
+
+    From :func:`plan_comparison_table`: a comparison is won by the staged plan when its two-sided
+    p-value is below ``alpha`` and the staged median is lower, by the other plan when it is below
+    and the other median is lower, and is "alike" otherwise. The optimisers are listed in each cell.
+    """
+    h, rows = comparison
+    header = ["vehicle", "other plan", "basis", "staged better", "alike", "other better"]
+    groups: dict[tuple[str, str, str], dict[str, list[str]]] = {}
+    for r in rows:
+        d = dict(zip(h, r))
+        cell = groups.setdefault((d["vehicle"], d["other plan"], d["basis"]), {"s": [], "a": [], "o": []})
+        p, a, b = float(d["p-value"]), float(d["staged median ln eTxIAE"]), float(d["other median ln eTxIAE"])
+        side = "a" if not p < alpha else ("s" if a < b else "o")
+        cell[side].append(f"{d['optimizer']} (p {p:.2g})")
+    out = [[v, o, b, ", ".join(c["s"]) or "-", ", ".join(c["a"]) or "-", ", ".join(c["o"]) or "-"]
+           for (v, o, b), c in groups.items()]
+    return header, out
+
+
+def leaders_table(runs: list[Run]) -> Table:
+    """Per vehicle and plan, the optimisers ranked by their median closing ln eTxIAE (the paper's cost, 300 s cap).
+
+    Each cell is ``optimizer median [bootstrap 95 % CI] (completed k/n)``; a median whose interval
+    overlaps the leader's is not told apart from it by these runs.
+    """
+    header = ["vehicle", "plan", "rank", "optimizer", "closing median ln eTxIAE [95% CI]", "closing completed [95% CI]"]
+    rows = []
+    for vehicle in vehicles_of(runs):
+        of_vehicle = [r for r in runs if r.vehicle == vehicle]
+        for plan in plans_of(of_vehicle):
+            ranked = []
+            for opt in optimizers_of(of_vehicle):
+                sel = [r for r in of_vehicle if r.plan == plan and r.optimizer == opt and r.tuned is not None]
+                if sel:
+                    v = np.array(_closing_values(sel))
+                    lo, hi = bootstrap_interval(v, lambda x: np.median(x, axis=1))
+                    done = sum(bool(r.tuned.completed) for r in sel)
+                    ranked.append((float(np.median(v)), opt, f"{np.median(v):.2f} {_ci(lo, hi, '{:.2f}')}",
+                                   _rate(done, len(sel))))
+            for i, (_, opt, med, done) in enumerate(sorted(ranked), 1):
+                rows.append([vehicle, plan, i, opt, med, done])
     return header, rows
 
 

@@ -223,6 +223,7 @@ def _evaluation(index: int, x: np.ndarray, batch: EpisodeBatch, i: int, sim_s: f
         opt_time_s=opt_s,
         objective_cost=None if own else float(batch.cost[i]),
         objective_log_cost=None if own else float(batch.log_cost[i]),
+        completion_time_s=float(batch.completion_time_s[i]),
     )
 
 

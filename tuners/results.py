@@ -42,6 +42,9 @@ class Evaluation:
     objective_cost, objective_log_cost : float or None
         The cost the optimiser was told, when the stage tunes on another objective (e.g. the
         square's ``"progress"``); None when it is the paper's (then it is ``cost``).
+    completion_time_s : float or None
+        When the episode completed its task, s (inf if it did not: the square's last waypoint
+        never reached); None in records made before it was recorded.
     """
 
     index: int
@@ -54,6 +57,7 @@ class Evaluation:
     opt_time_s: float
     objective_cost: float | None = None
     objective_log_cost: float | None = None
+    completion_time_s: float | None = None
 
     @property
     def seen_log_cost(self) -> float:
@@ -63,6 +67,10 @@ class Evaluation:
     def to_dict(self) -> dict[str, Any]:
         """JSON-able fields; the objective's pair only when the stage has one (paper records unchanged)."""
         d = {**asdict(self), "cost": json_number(self.cost), "log_cost": json_number(self.log_cost)}
+        if self.completion_time_s is None:
+            del d["completion_time_s"]
+        else:
+            d["completion_time_s"] = json_number(self.completion_time_s)
         if self.objective_cost is None:
             del d["objective_cost"], d["objective_log_cost"]
         else:
@@ -73,7 +81,7 @@ class Evaluation:
     @classmethod
     def from_dict(cls, e: Mapping[str, Any]) -> Evaluation:
         kw = {**e, "gains": tuple(e["gains"]), "cost": _unnum(e["cost"]), "log_cost": _unnum(e["log_cost"])}
-        for k in ("objective_cost", "objective_log_cost"):
+        for k in ("objective_cost", "objective_log_cost", "completion_time_s"):
             if kw.get(k) is not None:
                 kw[k] = _unnum(kw[k])
         return cls(**kw)

@@ -4,6 +4,10 @@ One command makes the table::
 
     python -m benchmarks.studies.stage_table --seeds 10 --out docs/stage_table
 
+and, on another vehicle (its staged plan, :func:`tuners.catalogue.staged_plan`: its box and thresholds)::
+
+    python -m benchmarks.studies.stage_table --vehicle bluerov2-heavy --seeds 10 --out docs/stage_table/bluerov2-heavy
+
 runs each of the stages x optimisers x seeds as one :func:`tuners.run_stage` (the paper's
 budget of 200 and threshold, the stage seed derived from the run seed), in a process pool of
 ``--workers`` processes with one thread each (:func:`tuners.runner.worker_init`). Each run
@@ -85,21 +89,22 @@ def _runs(out: Path) -> RunFolder:
     return RunFolder(out / "runs", required=RECORD_FIELDS, indent=1)
 
 
-def _stage(name: str):
-    from tuners.plans import get_plan
+def _stage(name: str, vehicle: str | None = None):
+    from tuners.catalogue import staged_plan
 
-    return {s.name: s for s in get_plan("paper-staged").stages}[name]
+    return {s.name: s for s in staged_plan(vehicle).stages}[name]
 
 
-def run_one(stage: str, optimizer: str, seed: int, out: str) -> dict[str, Any]:
-    """Run one stage with one optimiser and seed; write its JSON record under ``out/runs/`` and return it."""
+def run_one(stage: str, optimizer: str, seed: int, out: str, vehicle: str | None = None) -> dict[str, Any]:
+    """Run one stage of ``vehicle``'s staged plan with one optimiser and seed; write its record under ``out/runs/``."""
     import tuners
 
-    st = _stage(stage)
+    st = _stage(stage, vehicle)
     r = tuners.run_stage(st, optimizer, seed=seed)
     n = len(r.evaluations)
     rec = {
         "stage": stage,
+        "vehicle": st.vehicle.name,
         "optimizer": optimizer,
         "seed": int(seed),
         "budget": int(st.max_evaluations),
@@ -163,17 +168,18 @@ def _ev(v: float, budget: int) -> str:
     return f">{budget}" if math.isinf(v) else f"{v:.0f}" if float(v).is_integer() else f"{v:.1f}"
 
 
-def write_table(rows: Sequence[dict[str, Any]], out: Path, command: str) -> tuple[Path, Path]:
-    """Write ``stage_table.md`` and ``stage_table.csv`` under ``out``; return their paths."""
+def write_table(rows: Sequence[dict[str, Any]], out: Path, command: str, plan: str = "paper-staged") -> tuple[Path, Path]:
+    """Write ``stage_table.md`` and ``stage_table.csv`` under ``out`` for the attitude stages of ``plan``; return their paths."""
     md, csv_path = out / "stage_table.md", out / "stage_table.csv"
     with atomic_path(csv_path) as tmp, tmp.open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(COLUMNS), extrasaction="ignore")
         w.writeheader()
         w.writerows(rows)  # csv writes an infinite median as "inf", as float() reads it
     lines = [
-        "# Per-stage comparison: attitude stages of paper-staged",
+        f"# Per-stage comparison: attitude stages of {plan}",
         "",
-        f"Made by `{command}`. Budget 200, the paper's thresholds (docs/model.md section 4.4); each run is one",
+        f"Made by `{command}`. Budget 200, the plan's thresholds (paper-staged: the paper's, docs/model.md section 4.4;",
+        "another vehicle's: its vehicle file's, docs/vehicles.md section 3.3); each run is one",
         "`tuners.run_stage` with the stage seed derived from the run seed.",
         "Hits: Wilson score 95 % interval. Evaluations to threshold: median over the seeds with",
         "unreached runs right-censored at the budget (`>200`: the median falls on an unreached run),",
@@ -209,6 +215,7 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
     p.add_argument("--seeds", type=int, default=10, help="seeds per stage and optimiser: 0 .. N-1 from --first-seed")
     p.add_argument("--first-seed", type=int, default=0)
     p.add_argument("--out", type=Path, default=Path("docs/stage_table"))
+    p.add_argument("--vehicle", default=None, help="vita1 (default), bluerov2-heavy or a .toml vehicle file")
     p.add_argument("--optimizers", default=",".join(DEFAULT_OPTIMIZERS), help="comma-separated names")
     p.add_argument("--stages", default=",".join(STAGES), help="comma-separated attitude stages")
     p.add_argument("--workers", type=int, default=2)
@@ -235,6 +242,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    from tuners.catalogue import staged_plan
+
+    try:
+        plan_name = staged_plan(args.vehicle).name
+    except (TypeError, ValueError, FileNotFoundError) as exc:
+        print(f"error: --vehicle: {exc}", file=sys.stderr)
+        return 2
+    vehicle_name = _stage(stages[0], args.vehicle).vehicle.name
     runs = _runs(args.out)
     runs.folder.mkdir(parents=True, exist_ok=True)
     current = provenance()
@@ -244,13 +259,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         for opt in optimizers:
             for seed in range(args.first_seed, args.first_seed + args.seeds):
                 rec = runs.read(_record_name(st, opt, seed))
+                if rec is not None and rec.get("vehicle", "vita1") != vehicle_name:
+                    print(f"error: {args.out}/runs/ holds runs of the vehicle {rec.get('vehicle', 'vita1')!r}, not "
+                          f"{vehicle_name!r}: give each vehicle its own --out", file=sys.stderr)
+                    return 2
                 if rec is not None:
                     stale = is_stale(rec, current)
                     if not (stale and args.rerun_stale):
                         stale_kept += stale
                         records.append(rec)
                         continue
-                todo.append((st, opt, seed, str(args.out)))
+                todo.append((st, opt, seed, str(args.out), args.vehicle))
     for d in runs.damaged:
         where = f"moved to {d.moved_to}" if d.moved_to is not None else "left in place"
         print(f"warning: damaged record {d.name} ({d.reason}): {where}; its run is rerun", file=sys.stderr)
@@ -276,7 +295,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                     file=sys.stderr,
                 )
     command = "python -m benchmarks.studies.stage_table " + " ".join(argv if argv is not None else sys.argv[1:])
-    md, csv_path = write_table(summarise(records, optimizers, stages), args.out, command.strip())
+    md, csv_path = write_table(summarise(records, optimizers, stages), args.out, command.strip(), plan_name)
     print(md.read_text())
     print(f"wrote {md} and {csv_path}", file=sys.stderr)
     return 0

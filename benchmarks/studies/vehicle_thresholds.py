@@ -6,16 +6,20 @@ rounded up to 2 (docs/model.md section 6.6), and its square threshold 6e21 is ab
 gains score on the square. The same rule, on development seeds that no reported run uses
 (default 100-103, four runs as the paper's):
 
-* each step threshold is the median over the seeds of the best IAE the paper's optimiser
-  (``gp-bo``, MATLAB ``bayesopt``'s counterpart) reaches in that stage of ``<vehicle>-staged``
-  run to its full budget, rounded up to 2 decimals;
-* the square threshold is the median over the seeds of the eTxIAE of those staged gains on the
-  square at the tuning cap (100 s), rounded up to one significant digit, if the median run
-  completes the square within the cap; otherwise none (a threshold that unfinished squares could
+* each step threshold is the best IAE the paper's optimiser (``gp-bo``, MATLAB ``bayesopt``'s
+  counterpart) reaches in that stage of ``<vehicle>-staged`` run to its full budget, the best of
+  the seeds (the paper's came from one earlier tuning that worked), truncated to 3 decimals and
+  rounded up to 2;
+* the square threshold is the lowest eTxIAE of those runs' staged gains on the square at the
+  tuning cap (100 s) among the runs that complete it within the cap, rounded up to one
+  significant digit; none if no run completes it (a threshold that unfinished squares could
   reach would stop a run on gains that do not complete the path).
 
 ``--vehicle vita1`` applies the rule to VITA-1, whose thresholds the paper gives, as a check of
-the rule. Prints one table and the TOML line to paste into the vehicle file's ``[tuning]``.
+the rule (docs/vehicles.md section 3.3: the best of the four reproduces the paper's six step
+thresholds within 15 %; their median does not, since gp-bo stalls in two of the four pitch and z
+runs). Prints one table (the median beside, for that comparison) and the TOML line to paste into
+the vehicle file's ``[tuning]``.
 """
 
 from __future__ import annotations
@@ -63,11 +67,10 @@ def derive(vehicle: str, seeds: list[int], optimizer: str = "gp-bo") -> dict[str
         square.append((c.cost, c.completed, c.completion_time_s))
         print(f"seed {s}: " + ", ".join(f"{st.stage} {st.best_cost:.4f}" for st in res.stages)
               + f"; square ln eTxIAE {c.log_cost:.2f}, completed {c.completed} ({c.completion_time_s:.1f} s)", flush=True)
-    thresholds: dict[str, float] = {d: round_up(statistics.median(best[d]), 2) for d in DOFS}
-    costs = sorted(square)
-    mid = costs[(len(costs) - 1) // 2]  # the lower median: a run's own cost
-    if mid[1]:
-        thresholds["square"] = round_up_significant(mid[0])
+    thresholds: dict[str, float] = {d: round_up(min(best[d]), 2) for d in DOFS}
+    done = [cost for cost, completed, _ in square if completed]
+    if done:
+        thresholds["square"] = round_up_significant(min(done))
     return {"vehicle": veh.name, "seeds": seeds, "best": best, "square": square, "thresholds": thresholds,
             "given": dict(veh.thresholds)}
 
@@ -80,13 +83,13 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     seeds = [int(s) for s in args.seeds.split(",")]
     out = derive(args.vehicle, seeds, args.optimizer)
-    print(f"\n{'stage':<8} {'median best':>12} {'rule':>10} {'in the file':>12}")
+    print(f"\n{'stage':<8} {'best':>10} {'median':>10} {'rule':>8} {'in the file':>12}")
     for d in DOFS:
         given = out["given"].get(d)
-        print(f"{d:<8} {statistics.median(out['best'][d]):>12.4f} {out['thresholds'][d]:>10.2f} "
-              f"{'-' if given is None else f'{given:.2f}':>12}")
+        print(f"{d:<8} {min(out['best'][d]):>10.4f} {statistics.median(out['best'][d]):>10.4f} "
+              f"{out['thresholds'][d]:>8.2f} {'-' if given is None else f'{given:.2f}':>12}")
     sq = out["thresholds"].get("square")
-    print(f"{'square':<8} {'':>12} {'-' if sq is None else f'{sq:.0e}':>10} {out['given'].get('square', '-')!s:>12}")
+    print(f"{'square':<8} {'':>10} {'':>10} {'-' if sq is None else f'{sq:.0e}':>8} {out['given'].get('square', '-')!s:>12}")
     print("\nthresholds = " + toml_value(out["thresholds"]))
     return 0
 

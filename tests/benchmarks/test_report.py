@@ -33,10 +33,13 @@ def test_build_report_on_hand_made_records(tmp_path, no_design):
     # each statistical result is stated with its interval and the command that regenerates it
     stated = summary.split("## Statistical results", 1)[1].split("\n## ", 1)[0]
     assert f"uuv-bench report {tmp_path}" in stated
-    assert ("* cmaes, paper-staged against paper-simultaneous (own budgets (closing flight)): ln eTxIAE, staged "
+    assert ("* vita1, cmaes, paper-staged against paper-simultaneous (own budgets (closing flight)): ln eTxIAE, staged "
             "median 75.00 against 120.00; shift -45.00 [") in stated
     assert "runs reaching every threshold 1/2 = 0.50 [" in stated
     assert "## What each test can and cannot show" in summary
+    # the verdict by vehicle: cmaes's staged median is lower; with n = 2 against 2 no p-value is below 0.05
+    verdict = summary.split("## The verdict by vehicle", 1)[1].split("\n## ", 1)[0]
+    assert "| vita1 | paper-simultaneous | own budgets (closing flight) | - | cmaes (p " in verdict
     assert "3 evaluations staged against 3 simultaneous" in summary  # the budgets of these records
     # records made before provenance existed are named as such
     assert f"{len(DATA) + 1} record(s) made by no recorded source" in summary

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -209,3 +210,69 @@ def test_equal_count_comparison_uses_full_budget_runs_and_the_threshold_of_the_s
     sq = [r for r in runs_ if r.plan == sq_full]
     assert all(r.stages[0].threshold == pytest.approx(math.log(6e21)) for r in sq)
     assert [r.stages[0].evals_to_target for r in sq] == [2, 2, 2]
+
+
+def test_plan_comparison_pairs_plans_within_each_vehicle():
+    """A second vehicle's runs are compared with its own staged plan, never with VITA-1's."""
+    def on_bluerov2(rec, plan):
+        rec = json.loads(json.dumps(rec))
+        rec["key"] += "-bluerov2"
+        rec["result"].update(plan=plan, vehicle="bluerov2-heavy")
+        return rec
+
+    recs = records()
+    recs += [on_bluerov2(r, "bluerov2-staged" if r["result"]["plan"] == STAGED else "bluerov2-simultaneous")
+             for r in records()]
+    h, rows = T.plan_comparison_table(load_runs(recs))
+    pairs = {(r[h.index("vehicle")], r[h.index("optimizer")], r[h.index("staged plan")], r[h.index("other plan")])
+             for r in rows}
+    assert pairs == {("vita1", o, STAGED, SIMULT) for o in ("cmaes", "random")} | {
+        ("bluerov2-heavy", o, "bluerov2-staged", "bluerov2-simultaneous") for o in ("cmaes", "random")}
+    # the same numbers on both vehicles give the same statistics
+    by = {(r[0], r[1]): r[5:] for r in rows}
+    assert by[("vita1", "cmaes")] == by[("bluerov2-heavy", "cmaes")]
+    vh, vrows = T.verdict_table((h, rows))
+    assert [r[0] for r in vrows] == ["vita1", "bluerov2-heavy"]
+    lh, lrows = T.leaders_table(load_runs(recs))
+    first = {(r[0], r[1]): r[3] for r in lrows if r[2] == 1}
+    assert first[("vita1", STAGED)] == first[("bluerov2-heavy", "bluerov2-staged")] == "cmaes"
+
+
+def test_a_square_plan_without_threshold_is_its_own_full_budget_plan():
+    """Its runs ran their budget: at equal counts they stand beside the staged plan's full-budget runs as run."""
+    staged_full = "bluerov2-staged-full-budget"
+
+    def on_bluerov2(rec, plan):
+        rec = json.loads(json.dumps(rec))
+        rec["key"] += "-" + plan
+        rec["result"].update(plan=plan, vehicle="bluerov2-heavy")
+        return rec
+
+    recs = [on_bluerov2(make_record(STAGED, "bo", s, [3.0, 2.0], (c, True, 40.0), budget=900, threshold=False),
+                        staged_full) for s, c in enumerate([44.0, 45.0, 46.0])]
+    recs += [on_bluerov2(make_record(SIMULT, "bo", s, [E(100), E(c)], (c, True, 30.0), budget=1000, threshold=False),
+                         "bluerov2-simultaneous") for s, c in enumerate([30.0, 31.0, 32.0])]
+    (row,) = _rows(T.plan_comparison_table(load_runs(recs)))
+    assert (row["staged plan"], row["other plan"], row["basis"]) == (staged_full, "bluerov2-simultaneous",
+                                                                      "equal counts (900 evaluations)")
+    assert row["other median ln eTxIAE"] == "31.00"
+    # with a threshold, the same runs are not a full-budget plan
+    for r in recs[3:]:
+        r["result"]["stages"][0]["cost_threshold"] = 6e21
+    assert _rows(T.plan_comparison_table(load_runs(recs))) == []
+
+
+def test_equal_counts_fly_unfinished_best_gains_on_the_closing_cap():
+    """A best-by-900 that did not complete within the tuning cap is flown again with the closing cap, not taken at 100 s."""
+    from uuv_envs import MANUAL_GAINS, SquareTask, simulate
+
+    rec = make_record(SIMULT, "bo", 0, [E(101), E(100), E(40)], (40.0, True, 39.0), completed=[False, False, True],
+                      budget=1000, threshold=False)
+    st = rec["result"]["stages"][0]
+    st["loops"] = ["x", "y", "z", "roll", "pitch", "yaw"]
+    for ev in st["evaluations"]:
+        ev["gains"] = list(MANUAL_GAINS)
+    (run,) = load_runs([rec])
+    manual = simulate(MANUAL_GAINS, SquareTask(max_duration_s=300.0)).log_cost  # 157.4: completes at 159 s
+    assert T._closing_at_count([run], 2) == [pytest.approx(manual, abs=0)]  # not 100, its value at the 100 s cap
+    assert T._closing_at_count([run], 3) == [40.0]  # the final best: the run's own closing

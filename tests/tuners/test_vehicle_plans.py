@@ -1,0 +1,146 @@
+"""Plans on any vehicle: the bluerov2-* plans, plan_for_vehicle, uuv-tune --vehicle, uuv-bench --vehicles."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from tuners.catalogue import plan_for_vehicle, staged_plan
+from tuners.checkpoint import stage_fingerprint
+from tuners.local_box import LocalBox
+from tuners.paper import PATH_THRESHOLD, STEP_THRESHOLDS
+from tuners.plan_model import Plan, Stage
+from tuners.plan_toml import load_plan, write_plan
+from tuners.plans import get_plan
+from uuv_envs import simulate
+from uuv_envs.vehicles import get_vehicle, save_vehicle
+
+BLUEROV2 = get_vehicle("bluerov2-heavy")
+
+
+def test_paper_plans_are_unchanged_and_name_no_vehicle():
+    staged = get_plan("paper-staged")
+    assert staged == staged_plan() and staged.vehicle_spec is None and staged.vehicle == get_vehicle("vita1")
+    assert {s.name: s.cost_threshold for s in staged.stages} == dict(STEP_THRESHOLDS)
+    assert all(s.env_kwargs == {} for s in staged.stages)
+    (sq,) = get_plan("paper-simultaneous").stages
+    assert (sq.cost_threshold, sq.max_evaluations, sq.env_kwargs) == (PATH_THRESHOLD, 1000, {})
+    assert get_plan("paper-simultaneous-progress").stages[0].env_kwargs == {"objective": "progress"}
+
+
+def test_bluerov2_plans_carry_its_box_and_thresholds():
+    staged = get_plan("bluerov2-staged")
+    assert staged == plan_for_vehicle("paper-staged", "bluerov2-heavy") == staged_plan("bluerov2-heavy")
+    assert [s.name for s in staged.stages] == ["roll", "pitch", "yaw", "x", "y", "z"]
+    assert [s.max_evaluations for s in staged.stages] == [200, 200, 200, 100, 100, 100]
+    for s in staged.stages:
+        assert s.env_kwargs == {"vehicle": "bluerov2-heavy"} and s.cost_threshold == BLUEROV2.thresholds[s.name]
+        np.testing.assert_array_equal(s.search_box, BLUEROV2.box(s.loops))
+    (sq,) = get_plan("bluerov2-simultaneous").stages
+    assert sq.cost_threshold is None and sq.max_evaluations == 1000  # no square threshold in its file
+    (pr,) = get_plan("bluerov2-simultaneous-progress").stages
+    assert pr.env_kwargs == {"vehicle": "bluerov2-heavy", "objective": "progress"}
+
+
+def test_plan_for_vehicle_keeps_other_plans_and_names_them(tmp_path):
+    robust = plan_for_vehicle("paper-simultaneous-robust", "bluerov2-heavy")
+    base = get_plan("paper-simultaneous-robust")
+    assert robust.name == "paper-simultaneous-robust-bluerov2-heavy"
+    assert robust.stages[0].cost_threshold == base.stages[0].cost_threshold
+    assert robust.stages[0].env_kwargs == {**base.stages[0].env_kwargs, "vehicle": "bluerov2-heavy"}
+    back = plan_for_vehicle("bluerov2-staged", "vita1")
+    assert back == get_plan("paper-staged")
+    path = save_vehicle(dataclasses.replace(BLUEROV2, name="my-rov", thresholds={"yaw": 3.0}), tmp_path / "my.toml")
+    mine = plan_for_vehicle("paper-staged", str(path))
+    assert mine.name == "my-rov-staged" and mine.vehicle.name == "my-rov"
+    assert [s.cost_threshold for s in mine.stages] == [None, None, 3.0, None, None, None]
+    write_plan(mine, tmp_path / "plan.toml")
+    assert load_plan(tmp_path / "plan.toml").stages == mine.stages  # a plan file holds the vehicle's path
+
+
+def test_a_plan_flies_one_vehicle():
+    a = Stage(name="a", env_id="UUVStep-yaw", max_evaluations=2)
+    b = Stage(name="b", env_id="UUVStep-roll", env_kwargs={"vehicle": "bluerov2-heavy"}, max_evaluations=2)
+    with pytest.raises(ValueError, match="different vehicles"):
+        Plan(name="p", stages=(a, b))
+    with pytest.raises(ValueError, match="Did you mean 'bluerov2-heavy'"):
+        Stage(name="c", env_id="UUVStep-yaw", env_kwargs={"vehicle": "bluerov"}, max_evaluations=2)
+
+
+def test_local_box_around_the_vehicles_manual_gains():
+    st = Stage(name="yaw", env_id="UUVStep-yaw", env_kwargs={"vehicle": "bluerov2-heavy"}, max_evaluations=5,
+               box=LocalBox(around="manual", factor=2.0, scale="log"))
+    g = BLUEROV2.manual()[15:18]  # kp, ki = 0, kd
+    np.testing.assert_allclose(st.search_box[[0, 2]], np.c_[g[[0, 2]] / 2, g[[0, 2]] * 2])
+    np.testing.assert_array_equal(st.search_box[1], BLUEROV2.box(("yaw",))[1])  # ki = 0 keeps the vehicle's row
+
+
+def test_run_plan_closes_on_the_vehicles_square_and_records_it():
+    from tuners import run_plan
+
+    res = run_plan(get_plan("bluerov2-staged").with_budget_scale(0.02), "random", seed=0, closing_cap_s=30.0)
+    assert res.vehicle == "bluerov2-heavy"
+    manual = simulate(BLUEROV2.manual(), BLUEROV2.square_task(max_duration_s=30.0), plant=BLUEROV2.plant())
+    assert res.closing_of("manual").log_cost == manual.log_cost
+    assert res.closing_of("manual").gains == BLUEROV2.manual_gains
+    from tuners import PlanResult
+
+    assert PlanResult.from_dict(res.to_dict()).vehicle == "bluerov2-heavy"
+    old = res.to_dict()
+    del old["vehicle"]
+    assert PlanResult.from_dict(old).vehicle == "vita1"  # records made before vehicles were data
+
+
+def test_fingerprint_follows_the_vehicle_files_content(tmp_path):
+    path = tmp_path / "v.toml"
+    save_vehicle(dataclasses.replace(BLUEROV2, name="v"), path)
+    st = Stage(name="yaw", env_id="UUVStep-yaw", env_kwargs={"vehicle": str(path)}, max_evaluations=3)
+    before = stage_fingerprint(st, "random", 0, {}, {})
+    assert stage_fingerprint(st, "random", 0, {}, {}) == before
+    save_vehicle(dataclasses.replace(BLUEROV2, name="v", body=dataclasses.replace(BLUEROV2.body, mass_kg=20.0)), path)
+    assert stage_fingerprint(st, "random", 0, {}, {}) != before
+    # the paper's stages keep the fingerprint they had (no vehicle key)
+    assert "vehicle" not in get_plan("paper-staged").stages[0].env_kwargs
+
+
+def test_uuv_tune_runs_a_users_vehicle_file_end_to_end(tmp_path, no_figures, capsys):
+    import tuners.cli as cli
+    from tuners import PlanResult
+
+    heavier = dataclasses.replace(BLUEROV2, name="payload", thresholds={},
+                                  body=dataclasses.replace(BLUEROV2.body, mass_kg=15.5,
+                                                           volume_m3=BLUEROV2.body.volume_m3 + 0.002))
+    path = save_vehicle(heavier, tmp_path / "payload.toml")
+    args = ["--plan", "paper-staged", "--vehicle", str(path), "--optimizer", "random", "--budget-scale", "0.02",
+            "--out", str(tmp_path / "o"), "--no-progress", "--closing-cap", "20"]
+    assert cli.main(args) == 0
+    (run,) = (tmp_path / "o").iterdir()
+    res = PlanResult.load(run / "result.json")
+    assert res.plan == "payload-staged" and res.vehicle == "payload"
+    assert res.closing_of("manual").log_cost == simulate(heavier.manual(), heavier.square_task(max_duration_s=20.0),
+                                                         plant=heavier.plant()).log_cost
+    assert cli.main(args) == 0 and len(list((tmp_path / "o").iterdir())) == 1  # the same file resumes
+    save_vehicle(dataclasses.replace(heavier, description="edited"), path)
+    assert cli.main(args) == 0 and len(list((tmp_path / "o").iterdir())) == 2  # an edited file does not
+    with pytest.raises(SystemExit):
+        cli.main([*args[:2], "--vehicle", str(tmp_path / "missing.toml"), *args[4:]])
+    assert "missing.toml" in capsys.readouterr().err
+
+
+def test_uuv_bench_vehicles_maps_plans(tmp_path):
+    from benchmarks.cli import vehicle_plans
+
+    path = save_vehicle(dataclasses.replace(BLUEROV2, name="mine"), tmp_path / "mine.toml")
+    plans = vehicle_plans(["paper-staged", "paper-simultaneous"], ["vita1", "bluerov2-heavy", str(path)], tmp_path)
+    assert plans[:4] == ["paper-staged", "paper-simultaneous", "bluerov2-staged", "bluerov2-simultaneous"]
+    assert plans[4:] == [str(tmp_path / "plans" / "mine-staged.toml"), str(tmp_path / "plans" / "mine-simultaneous.toml")]
+    assert load_plan(plans[4]).vehicle.name == "mine"
+    from benchmarks.grid import make_grid
+
+    (spec,) = make_grid(["random"], [plans[4]], 1)
+    digest = spec.plan_digest
+    save_vehicle(dataclasses.replace(BLUEROV2, name="mine", description="edited"), path)
+    (spec,) = make_grid(["random"], [plans[4]], 1)
+    assert spec.plan_digest != digest  # the vehicle file's content is part of the plan's digest
