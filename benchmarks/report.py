@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from benchmarks import comparison as C
 from benchmarks import tables as T
 from benchmarks.figures import curves_figure, ecdf_figure, profiles_figure, winrate_figure
 from benchmarks.grid import DEFAULT_OPTIMIZERS
@@ -393,10 +394,10 @@ def build_report(root: str | Path, *, figures: bool = True, html: bool = False) 
     anytime = T.anytime_table(runs)
     (dprof, pprof, times) = T.profile_tables(runs)
     problems, solvers, left_out = T.profile_problems(runs)
-    comparison = T.plan_comparison_table(runs)
-    square = T.square_table(runs)
-    verdict = T.verdict_table(comparison)
-    leaders = T.leaders_table(runs)
+    comparison = C.plan_comparison_table(runs)
+    square = C.square_table(runs)
+    verdict = C.verdict_table(comparison)
+    leaders = C.leaders_table(runs)
     opts, rate = T.winrate(runs)
     win = (["optimizer", *opts], [[o, *[f"{v:.3f}" for v in rate[i]]] for i, o in enumerate(opts)])
     run_rows = (
@@ -478,7 +479,7 @@ def build_report(root: str | Path, *, figures: bool = True, html: bool = False) 
         "",
         "Own budgets: the closing flights of each plan as run, with its threshold stops. Equal counts (runs "
         "made with `--full-budget`): the staged plan's 900 evaluations against the best gains of the "
-        f"simultaneous plan after the same {T.EQUAL_COUNT}; see `benchmarks.tables.plan_comparison_table`.",
+        f"simultaneous plan after the same {C.EQUAL_COUNT}; see `benchmarks.comparison.plan_comparison_table`.",
         "",
         _table(*comparison),
         "",

@@ -28,8 +28,9 @@ def _toml_blocks(text: str) -> list[str]:
 
 
 def test_every_toml_block_parses_and_builds_its_plan(readme):
-    blocks = _toml_blocks(readme)
-    assert blocks, "the README has no ```toml block"
+    """The plan examples of the README and of docs/plans.md, where the README points for the format."""
+    blocks = _toml_blocks(readme) + _toml_blocks((README.parent / "docs" / "plans.md").read_text())
+    assert blocks, "neither the README nor docs/plans.md has a ```toml block"
     for block in blocks:
         data = tomllib.loads(block)  # raises on the TOML defect of old (`[0.0, ...]`)
         plan = plan_from_dict(data, source="README.md")

@@ -7,6 +7,7 @@ import csv
 import numpy as np
 import pytest
 
+from benchmarks import comparison as C
 from benchmarks import tables as T
 from benchmarks.report import CSV_FILES, build_report, grid_command
 from benchmarks.runs import load_runs
@@ -67,7 +68,7 @@ def test_report_numbers_on_quick_runs(quick_pool):
         for b in range(2):
             if a != b:
                 assert rate[a, b] + rate[b, a] == 1.0
-    _, rows = T.plan_comparison_table(runs)
+    _, rows = C.plan_comparison_table(runs)
     assert len(rows) == 2
     header, scores = T.score_table(runs)
     col = header.index("random")

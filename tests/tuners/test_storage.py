@@ -48,6 +48,8 @@ def _expected_attrs(ev) -> dict:
     }
     if ev.objective_cost is not None:
         attrs.update(objective_cost=ev.objective_cost, objective_log_cost=ev.objective_log_cost)
+    if ev.completion_time_s is not None:  # inf (not completed) is stored as the string "inf", as in the records
+        attrs["completion_time_s"] = ev.completion_time_s if math.isfinite(ev.completion_time_s) else "inf"
     return attrs
 
 
