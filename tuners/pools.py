@@ -20,7 +20,8 @@ def terminate_workers(pool: ProcessPoolExecutor, *, join_s: float = 10.0) -> Non
     pool : ProcessPoolExecutor
         The pool; it may already be shut down.
     join_s : float, default 10.0
-        How long to wait for each terminated process to exit, s.
+        How long to wait for each terminated process to exit, s; a process still alive then (one
+        that ignores SIGTERM, e.g. by a disposition inherited from its parent) is killed.
     """
     terminate = getattr(pool, "terminate_workers", None)  # Python >= 3.14
     if terminate is not None:  # pragma: no cover - newer Python
@@ -36,5 +37,8 @@ def terminate_workers(pool: ProcessPoolExecutor, *, join_s: float = 10.0) -> Non
     for proc in procs:
         try:
             proc.join(join_s)
+            if proc.is_alive():
+                proc.kill()
+                proc.join(join_s)
         except (OSError, AttributeError, ValueError):  # pragma: no cover - already gone
             pass

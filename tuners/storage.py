@@ -284,12 +284,14 @@ def _version() -> str | None:
     return library_versions(("uuv-tune",))["uuv-tune"]
 
 
-def _study_attrs(run_name: str, result: StageResult, plan: str | None, fingerprint: str, log: bool) -> dict[str, Any]:
+def _study_attrs(run_name: str, result: StageResult, plan: str | None, fingerprint: str, log: bool,
+                 vehicle: str | None = None) -> dict[str, Any]:
     labels = gain_labels(result.loops)
     return _json(
         {
             "run": run_name,
             "plan": plan,
+            "vehicle": vehicle,
             "stage": result.stage,
             "optimizer": result.optimizer,
             "seed": result.seed,
@@ -341,6 +343,7 @@ def write_stage(
     box: Any = None,
     scale: Sequence[str] | None = None,
     plan: str | None = None,
+    vehicle: str | None = None,
 ) -> optuna.Study:
     """Write one stage of a run as the study ``<run_name>/<stage>``, unless it is there already.
 
@@ -362,6 +365,8 @@ def write_stage(
         ``'linear'`` or ``'log'`` per gain (:attr:`Stage.search_scale`): log-scaled distributions.
     plan : str, optional
         The plan's name, stored in the study's attributes.
+    vehicle : str, optional
+        The name of the vehicle the stage flew, stored in the study's attributes.
 
     Returns
     -------
@@ -392,7 +397,7 @@ def write_stage(
                 return study
             optuna.delete_study(study_name=name, storage=storage)
         study = optuna.create_study(storage=storage, study_name=name, direction="minimize", load_if_exists=True)
-        for key, value in _study_attrs(run_name, result, plan, fingerprint, log).items():
+        for key, value in _study_attrs(run_name, result, plan, fingerprint, log, vehicle).items():
             study.set_user_attr(key, value)
         study.add_trials(trials)
         study.set_user_attr(_DONE_ATTR, len(trials))
@@ -475,6 +480,7 @@ class StudyWriter:
             box=None if stage is None else stage.search_box,
             scale=None if stage is None else stage.search_scale,
             plan=plan_name,
+            vehicle=None if stage is None else stage.vehicle.name,
         )
         self.studies[result.stage] = study
         return study

@@ -9,8 +9,9 @@ import pytest
 
 from benchmarks import tables as T
 from benchmarks.runs import load_runs
-from benchmarks.stats import wilson_interval
 from tests.benchmarks.handmade import DATA, SIMULT, STAGED, make_record, records
+from tests.benchmarks.handmade import rate_text as _rate
+from tests.benchmarks.handmade import table_rows as _rows
 
 E = math.exp
 
@@ -18,16 +19,6 @@ E = math.exp
 @pytest.fixture
 def runs():
     return load_runs(records())
-
-
-def _rows(table):
-    header, rows = table
-    return [dict(zip(header, r)) for r in rows]
-
-
-def _rate(k, n):
-    lo, hi = wilson_interval(k, n)
-    return f"{k}/{n} = {k / n:.2f} [{lo:.2f}, {hi:.2f}]"
 
 
 def test_runs_read_through_plan_result(runs):

@@ -29,6 +29,22 @@ def test_terminate_workers_stops_a_worker_that_would_run_for_minutes():
     pool.shutdown(wait=False, cancel_futures=True)
 
 
+def _ignore_sigterm() -> None:
+    import signal
+
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
+def test_terminate_workers_kills_a_worker_that_ignores_sigterm():
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"), initializer=_ignore_sigterm)
+    pool.submit(time.sleep, 0).result(timeout=120)
+    pool.submit(time.sleep, 600)
+    procs = list(pool._processes.values())
+    terminate_workers(pool, join_s=1.0)
+    assert not any(p.is_alive() for p in procs)
+    pool.shutdown(wait=False, cancel_futures=True)
+
+
 def test_terminate_workers_on_a_pool_already_shut_down_is_harmless():
     pool = ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"))
     pool.submit(abs, -1).result(timeout=120)

@@ -117,6 +117,7 @@ def test_study_attributes_describe_the_stage_and_name_the_checkpoints_fingerprin
             "loops": list(st.loops), "value": "cost",
         }  # fmt: skip
         assert attrs["cost_threshold"] == st.cost_threshold and attrs["max_evaluations"] == st.max_evaluations
+        assert attrs["vehicle"] == "vita1"
         assert attrs["n_trials"] == attrs["n_evaluations"] == st.n_evaluations
         assert attrs["best_gains"] == dict(zip(gain_labels(st.loops), st.best_gains))
         assert attrs["best_cost"] == st.best_cost and attrs["stop_reason"] == st.stop_reason

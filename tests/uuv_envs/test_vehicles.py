@@ -179,6 +179,10 @@ def test_file_errors(tmp_path):
     bad.write_text("name = [")
     with pytest.raises(ValueError, match="not valid TOML"):
         load_vehicle(bad)
+    folder = tmp_path / "folder.toml"
+    folder.mkdir()
+    with pytest.raises(ValueError, match="cannot be read"):
+        get_vehicle(str(folder))
     with pytest.raises(ValueError, match="Did you mean 'bluerov2-heavy'"):
         get_vehicle("bluerov2-hevy")
     with pytest.raises(TypeError, match="vehicle"):

@@ -45,8 +45,9 @@ VEHICLE_NAMES: tuple[str, ...] = ("vita1", "bluerov2-heavy")
 #: The vehicle of the paper, and of every environment that is not given one.
 DEFAULT_VEHICLE = "vita1"
 
-# table -> field -> (kind, required); kinds: "pos" real > 0, "nonneg" real >= 0, "real", "v3", "v6+" (6 reals >= 0),
-# "rows3" (rows of 3 reals), "bool", "vec" (a free-length vector of reals >= 0)
+# table -> field -> (kind, required); the kinds are those of _field: "pos" real > 0, "nonneg" real >= 0, "real",
+# "bool", "v3" (3 reals), "v3+" (3 reals > 0), "v6+" (6 reals >= 0), "vec" (reals >= 0), "rows3"/"rows6" (rows of
+# 3 or 6 reals), "dofs" (a real per DOF), "gains" (3 reals per DOF), "box" (3 [low, high] per DOF), "thresholds"
 _FIELDS: dict[str, dict[str, tuple[str, bool]]] = {
     "rigid_body": {"mass_kg": ("pos", True), "inertia_kgm2": ("v3+", True), "r_g_m": ("v3", True),
                    "quaternion_gain": ("nonneg", False)},
@@ -72,8 +73,8 @@ def _unknown(keys: Any, known: Any, where: str) -> None:
             )
 
 
-def _dof_table(value: Any, name: str, owner: str, row: int | None) -> dict[str, Any]:
-    """A ``{ x = ..., ..., yaw = ... }`` table with all six DOFs (each a real, or ``row`` reals / (low, high) pairs)."""
+def _dof_table(value: Any, name: str, owner: str) -> dict[str, Any]:
+    """A ``{ x = ..., ..., yaw = ... }`` table with all six DOFs (the values are checked by the caller)."""
     if not isinstance(value, Mapping):
         raise TypeError(f"The {name!r} field of {owner} must be a table with keys {', '.join(DOFS)}. Got {value!r} instead.")
     _unknown(value, DOFS, f"The {name!r} table of {owner}")
@@ -109,13 +110,13 @@ def _field(kind: str, value: Any, name: str, owner: str) -> Any:
             )
         return tuple(check_vector(r, f"{name}[{i}]", owner, n) for i, r in enumerate(value))
     if kind == "dofs":
-        t = _dof_table(value, name, owner, None)
+        t = _dof_table(value, name, owner)
         return tuple(check_real(t[d], f"{name}.{d}", owner) for d in DOFS)
     if kind == "gains":
-        t = _dof_table(value, name, owner, 3)
+        t = _dof_table(value, name, owner)
         return tuple(g for d in DOFS for g in check_vector(t[d], f"{name}.{d}", owner, 3))
     if kind == "box":
-        t = _dof_table(value, name, owner, 3)
+        t = _dof_table(value, name, owner)
         rows = []
         for d in DOFS:
             r = t[d]
@@ -219,13 +220,16 @@ def load_vehicle(path: str | os.PathLike[str]) -> Vehicle:
     FileNotFoundError
         If there is no such file.
     ValueError
-        If it is not valid TOML or not a valid vehicle (:func:`vehicle_from_dict`).
+        If it cannot be read (a folder, no permission, not UTF-8), is not valid TOML or not a valid
+        vehicle (:func:`vehicle_from_dict`).
     """
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise FileNotFoundError(f"The vehicle file {str(path)!r} does not exist.") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"The vehicle file {str(path)!r} cannot be read: {exc}.") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
