@@ -73,10 +73,10 @@ def test_steady_surge_speed_is_the_root_of_the_drag_balance():
     xu, xuu = BLUEROV2.body.linear_damping[0], BLUEROV2.body.quadratic_damping[0]
     for force in (5.0, 20.0, 60.0):
         u_star = (-xu + math.sqrt(xu * xu + 4.0 * xuu * force)) / (2.0 * xuu)
-        t, x, tau = _fly(plant, np.zeros(6), 30.0, dt=2.5e-3, force=(force, 0, 0, 0, 0, 0))
+        t, x, tau = _fly(plant, np.zeros(6), 15.0, dt=2.5e-3, force=(force, 0, 0, 0, 0, 0))
         np.testing.assert_allclose(tau, [force, 0, 0, 0, 0, 0], atol=1e-9)  # the allocation gives the force asked
         u = x[:, 7]
-        # 30 s is > 90 time constants of the linearised surge at u* (m_11 / (X_u + 2 X_uu u*) < 0.3 s)
+        # 15 s is > 40 time constants of the linearised surge at u* (m_11 / (X_u + 2 X_uu u*) <= 0.36 s)
         assert abs(u[-1] - u_star) < 1e-9 * max(1.0, u_star), (force, u[-1], u_star)
         assert np.max(np.abs(x[-1, 8:13])) < 1e-9  # nothing else moves
         # and the kernel's derivative is zero at the analytic root itself
