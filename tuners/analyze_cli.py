@@ -19,27 +19,29 @@ import numpy as np
 
 from tuners.gain_files import read_gains_file
 from uuv_envs.fileio import atomic_path, atomic_write_json, atomic_write_text, json_number
-from uuv_envs.gains import DOFS, MANUAL_GAINS
+from uuv_envs.gains import DOFS
 from uuv_envs.validation import did_you_mean
+from uuv_envs.vehicles import get_vehicle
 
 __all__ = ["analyze_main", "propose_main", "resolve_gains"]
 
 NAMED = ("manual", "zero", "model-based")
 
 
-def resolve_gains(spec: str) -> np.ndarray:
+def resolve_gains(spec: str, vehicle: object = None) -> np.ndarray:
     """The 18 gains named by ``spec``: 'manual', 'zero', 'model-based', or a file.
 
-    A file is read by :func:`tuners.gain_files.read_gains_file` (JSON, a ``result.json``, or text).
+    'manual' and 'model-based' are those of ``vehicle`` (VITA-1 if None). A file is read by
+    :func:`tuners.gain_files.read_gains_file` (JSON, a ``result.json``, or text).
     """
     if spec == "manual":
-        return np.array(MANUAL_GAINS)
+        return get_vehicle(vehicle, "--vehicle").manual()
     if spec == "zero":
         return np.zeros(18)
     if spec == "model-based":
         from uuv_envs.analysis.design import design_gains
 
-        return design_gains()[0]
+        return design_gains(get_vehicle(vehicle, "--vehicle").plant())[0]
     path = Path(spec)
     if not path.is_file():
         raise ValueError(
@@ -92,23 +94,25 @@ def _heatmap(matrix: np.ndarray, title: str, path: Path, *, xlabel: str, ylabel:
 def _parser(prog: str, out_help: str) -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog=prog)
     ap.add_argument("--gains", default="manual", help="manual, zero, model-based, or a file of 18 gains")
+    ap.add_argument("--vehicle", default=None, help="vita1 (default), bluerov2-heavy or a .toml vehicle file")
     ap.add_argument("--out", required=True, help=out_help)
     return ap
 
 
-def _analysis(spec: str):
+def _analysis(spec: str, vehicle: object = None):
     from uuv_envs.analysis import analyze
 
-    gains = resolve_gains(spec)
+    plant = get_vehicle(vehicle, "--vehicle").plant()
+    gains = resolve_gains(spec, vehicle)
     fallback = None
     from uuv_envs.analysis.design import design_gains
 
     try:  # loops with no crossover under these gains (zero gains) use the model-based crossovers
-        _, designs = design_gains()
+        _, designs = design_gains(plant)
         fallback = np.array([designs[d].crossover for d in DOFS])
     except ValueError:
         fallback = None
-    return analyze(gains, fallback_omegas=fallback)
+    return analyze(gains, plant, fallback_omegas=fallback)
 
 
 def _write_analysis(res, out: Path, tag: str) -> None:
@@ -151,11 +155,11 @@ def analyze_main(argv: list[str] | None = None) -> int:
         print(f"uuv-tune analyze: error: --out {str(out)!r} is an existing file; give a directory.", file=sys.stderr)
         return 2
     try:
-        res = _analysis(args.gains)
-    except (TypeError, ValueError, json.JSONDecodeError) as exc:
+        res = _analysis(args.gains, args.vehicle)
+    except (TypeError, ValueError, FileNotFoundError, json.JSONDecodeError) as exc:
         print(f"uuv-tune analyze: error: {exc}", file=sys.stderr)
         return 2
-    tag = f"gains = {args.gains}"
+    tag = f"gains = {args.gains}" + (f", vehicle {args.vehicle}" if args.vehicle else "")
     try:
         _write_analysis(res, out, tag)
     except OSError as exc:  # a full disk, a read-only folder: the message, not a traceback
@@ -181,17 +185,24 @@ def propose_main(argv: list[str] | None = None) -> int:
             data = json.loads(Path(args.analysis).read_text())
             res = np.array([[float(v) for v in row] for row in data["interaction"]])
         else:
-            res = _analysis(args.gains)
+            res = _analysis(args.gains, args.vehicle)
         plan = propose_plan(res, budget_per_gain=args.budget_per_gain, threshold=args.threshold, name=args.name)
+        if args.vehicle is not None:  # the stages fly the vehicle analysed (the plan keeps its name)
+            from dataclasses import replace
+
+            from tuners.catalogue import plan_for_vehicle
+
+            plan = replace(plan_for_vehicle(plan, args.vehicle), name=plan.name)
         blocks, inherits = propose_blocks(res, threshold=args.threshold)
         header = (
             f"proposed by uuv-tune propose --gains {args.gains} --threshold {args.threshold:g}"
+            + (f" --vehicle {args.vehicle}" if args.vehicle else "")
             + (f" --analysis {args.analysis}" if args.analysis else "")
             + "\n"
             + "\n".join(f"{'-'.join(b)} inherits {['-'.join(a) for a in inherits[b]]}" for b in blocks)
         )
         path = write_plan(plan, args.out, header=header)
-    except (TypeError, ValueError, KeyError, OSError, json.JSONDecodeError) as exc:
+    except (TypeError, ValueError, KeyError, OSError, json.JSONDecodeError) as exc:  # OSError: FileNotFoundError too
         print(f"uuv-tune propose: error: {exc}", file=sys.stderr)
         return 2
     print(f"wrote {path}: " + "; ".join(f"{s.name} ({s.env_id}, inherits {list(s.inherit)})" for s in plan.stages))

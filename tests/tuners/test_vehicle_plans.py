@@ -144,3 +144,22 @@ def test_uuv_bench_vehicles_maps_plans(tmp_path):
     save_vehicle(dataclasses.replace(BLUEROV2, name="mine", description="edited"), path)
     (spec,) = make_grid(["random"], [plans[4]], 1)
     assert spec.plan_digest != digest  # the vehicle file's content is part of the plan's digest
+
+
+@pytest.mark.slow
+def test_analyze_and_propose_on_another_vehicle(tmp_path):
+    """``uuv-tune analyze/propose --vehicle``: the vehicle's plant and manual gains, a plan whose stages fly it."""
+    import json
+
+    from tuners.analyze_cli import analyze_main, propose_main, resolve_gains
+
+    np.testing.assert_array_equal(resolve_gains("manual", "bluerov2-heavy"), BLUEROV2.manual())
+    out = tmp_path / "a"
+    assert analyze_main(["--gains", "manual", "--vehicle", "bluerov2-heavy", "--out", str(out)]) == 0
+    mine = json.loads((out / "analysis.json").read_text())
+    assert mine["gains"] == list(BLUEROV2.manual_gains)
+    assert propose_main(["--analysis", str(out / "analysis.json"), "--vehicle", "bluerov2-heavy",
+                         "--out", str(tmp_path / "p.toml")]) == 0
+    plan = load_plan(tmp_path / "p.toml")
+    assert plan.name == "proposed" and plan.vehicle == BLUEROV2
+    assert analyze_main(["--vehicle", "no-such-rov", "--out", str(out)]) == 2

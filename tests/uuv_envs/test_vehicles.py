@@ -240,3 +240,14 @@ def test_vector_env_on_a_vehicle():
     _, r, *_ = envs.step(a)
     single = gym.make("UUVStep-roll", vehicle="bluerov2-heavy").unwrapped.evaluate(a[:1]).cost[0]
     np.testing.assert_array_equal(r, -single)
+
+
+def test_scenarios_perturb_the_vehicles_plant():
+    """A robust env on the BlueROV2 flies the BlueROV2: its nominal scenarios cost what the nominal env costs."""
+    g = BLUEROV2.manual()[15:18][None, :]
+    nominal = gym.make("UUVStep-yaw", vehicle="bluerov2-heavy").unwrapped.evaluate(g).cost
+    robust = gym.make("UUVStep-yaw", vehicle="bluerov2-heavy",
+                      scenarios={"name": "nominal", "n": 2, "seed": 0}).unwrapped.evaluate(g).cost
+    np.testing.assert_array_equal(robust, nominal)
+    vita = gym.make("UUVStep-yaw", scenarios={"name": "nominal", "n": 2, "seed": 0}).unwrapped.evaluate(g).cost
+    assert vita[0] != nominal[0]
