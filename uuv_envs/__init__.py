@@ -31,7 +31,7 @@ __all__ = [
     "linearize",
     "validation",
 ]
-__version__ = "0.3.0"
+__version__ = "0.4.0"
 
 
 def __getattr__(name: str):

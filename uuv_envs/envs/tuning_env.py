@@ -250,6 +250,8 @@ class UUVStepEnv(GainTuningEnv):
     from rest at the origin, the reference of one DOF steps at ``t_step_s`` = 1 s by 3 m (x, y,
     z) or 5 deg (roll, pitch, yaw) while the other references stay 0. One :meth:`step` runs the
     whole 20 s episode on the compiled 6-DOF plant with the six PID loops of the benchmark.
+    ``vehicle="bluerov2-heavy"`` (or a ``.toml`` vehicle file) flies another vehicle, with its own
+    step sizes, box and base gains (docs/vehicles.md).
 
     ## Action Space
 
@@ -288,7 +290,7 @@ class UUVStepEnv(GainTuningEnv):
 
     ## Arguments
 
-    ``gym.make("UUVStep-<dof>", base_gains=None, loops=None, duration_s=20.0, amplitude=None,
+    ``gym.make("UUVStep-<dof>", vehicle=None, base_gains=None, loops=None, duration_s=20.0, amplitude=None,
     t_step_s=1.0, dt=2.5e-3, plant=None, record_trail=False, record_timing=False,
     render_mode=None, scenarios=None, aggregate="mean", objective=None, noise_seed=0)``.
     ``duration_s`` must leave at least one control period after the step.
@@ -321,6 +323,8 @@ class UUVStepEnv(GainTuningEnv):
     * 0.2.0: ``wall_time`` in ``info`` only with ``record_timing=True``; ``step`` before
       ``reset`` raises; a vehicle carried by the current is not a runaway; ``scenarios``,
       ``aggregate``, ``objective`` and ``noise_seed``.
+    * 0.4.0: ``vehicle`` (a shipped name or a ``.toml`` vehicle file, ``uuv_envs.vehicles``): its
+      body and thrusters, box, base gains and, when ``amplitude`` is None, step size.
     """
 
     def __init__(
@@ -375,7 +379,8 @@ class UUVSquareEnv(GainTuningEnv):
     Waypoint tracking of the diamond ("square") path of the benchmark (docs/model.md section 3.2): eight
     waypoints around (0, 0), (3, 3), (6, 0), (3, -3), switching when the 6-D distance in m and
     deg is <= 0.2, ending within 0.1 of the last waypoint or at the cap (100 s by default).
-    One :meth:`step` runs the whole episode.
+    One :meth:`step` runs the whole episode. ``vehicle=`` flies another vehicle, on its own path,
+    radii and box (docs/vehicles.md).
 
     ## Action Space
 
@@ -411,8 +416,8 @@ class UUVSquareEnv(GainTuningEnv):
 
     ## Arguments
 
-    ``gym.make("UUVSquare", base_gains=None, loops=None, max_duration_s=100.0,
-    waypoints=PAPER_WAYPOINTS, switch_radius=0.2, final_radius=0.1, dt=2.5e-3, plant=None,
+    ``gym.make("UUVSquare", vehicle=None, base_gains=None, loops=None, max_duration_s=100.0,
+    waypoints=None, switch_radius=None, final_radius=None, dt=2.5e-3, plant=None,
     record_trail=False, record_timing=False, render_mode=None, scenarios=None, aggregate="mean",
     objective=None, noise_seed=0)``.
 
@@ -443,6 +448,9 @@ class UUVSquareEnv(GainTuningEnv):
       ``reset`` raises; a vehicle carried by the current is not a runaway; ``scenarios``,
       ``aggregate``, ``objective`` and ``noise_seed``.
     * 0.3.0: ``objective="progress"``; ``info["waypoint_distance"]``.
+    * 0.4.0: ``vehicle`` (a shipped name or a ``.toml`` vehicle file, ``uuv_envs.vehicles``): its
+      body and thrusters, box, base gains, path and radii; ``waypoints``, ``switch_radius`` and
+      ``final_radius`` default to the vehicle's (VITA-1's are the paper's, unchanged).
     """
 
     def __init__(
