@@ -69,12 +69,10 @@ def _closing_at_count(runs: list[Run], k: int) -> list[float]:
 
 
 def _fly(vehicle: str, gains: Sequence[float], cap_s: float) -> float:
-    """ln eTxIAE of ``gains`` on the shipped ``vehicle``'s square with a ``cap_s`` cap (the closing flight)."""
-    from uuv_envs import simulate
-    from uuv_envs.vehicles import get_vehicle
+    """ln eTxIAE of the closing flight (:func:`tuners.closing.closing_evaluation`) of ``gains`` on the shipped ``vehicle``."""
+    from tuners.closing import closing_evaluation
 
-    v = get_vehicle(vehicle)
-    return float(simulate(np.asarray(gains, dtype=float), v.square_task(max_duration_s=cap_s), plant=v.plant()).log_cost)
+    return float(closing_evaluation(np.asarray(gains, dtype=float), "equal count", cap_s=cap_s, vehicle=vehicle).log_cost)
 
 
 def _comparison_row(opt: str, a_label: str, b_label: str, a: list[float], b: list[float],

@@ -165,13 +165,9 @@ class RunSpec:
 def plan_digest(plan: Any) -> str:
     """A short hash of a plan's content (its canonical form: every field of every stage, and the content
     of the vehicle file its stages fly, if they fly one)."""
-    from tuners.checkpoint import short_hash
-    from uuv_envs.vehicles import is_vehicle_path, vehicle_to_toml
+    from tuners.checkpoint import plan_content, short_hash
 
-    content: Any = asdict(plan)
-    if is_vehicle_path(plan.vehicle_spec):
-        content = [content, vehicle_to_toml(plan.vehicle)]
-    return short_hash(content, n=12)
+    return short_hash(plan_content(plan), n=12)
 
 
 def _digest_of(plan: str) -> str | None:

@@ -172,7 +172,7 @@ def plan_for_vehicle(plan: str | Plan, vehicle: object) -> Plan:
     """
     name = plan if isinstance(plan, str) else plan.name
     fam = name if name in FAMILIES else family_of(name)
-    if fam is not None and (isinstance(plan, str) or plan == get_plan(name)):
+    if fam is not None and (isinstance(plan, str) or (name in PLANS and plan == PLANS[name])):
         return _BUILDERS[fam](vehicle)
     base = get_plan(plan) if isinstance(plan, str) else plan
     veh, kw, _ = _vehicle_kwargs(vehicle, "plan_for_vehicle")

@@ -24,7 +24,7 @@ import numpy as np
 from tuners.names import safe_file_name
 from tuners.results import SCHEMA_VERSION, StageResult
 from uuv_envs.fileio import atomic_write_json
-from uuv_envs.vehicles import get_vehicle, is_vehicle_path, vehicle_to_toml
+from uuv_envs.vehicles import vehicle_file_text
 
 __all__ = ["short_hash", "run_folder_name", "stage_fingerprint", "StageStore"]
 
@@ -92,10 +92,20 @@ def stage_fingerprint(
         "options": dict(options),
         "inherited": {k: [float(v) for v in g] for k, g in sorted(inherited.items())},
     }
-    spec = getattr(stage, "env_kwargs", {}).get("vehicle")
-    if is_vehicle_path(spec):
-        content["vehicle_file"] = vehicle_to_toml(get_vehicle(spec))
+    text = vehicle_file_text(getattr(stage, "env_kwargs", {}).get("vehicle"))
+    if text is not None:
+        content["vehicle_file"] = text
     return short_hash(content, n=16)
+
+
+def plan_content(plan: Any) -> Any:
+    """What identifies a plan's content: every field of every stage, and the text of the vehicle file it flies.
+
+    Hashed into a plan file's run folder name (``uuv-tune``) and its records' digest (``uuv-bench``).
+    """
+    content: Any = dataclasses.asdict(plan)
+    text = vehicle_file_text(plan.vehicle_spec)
+    return content if text is None else [content, text]
 
 
 class StageStore:

@@ -129,15 +129,11 @@ def _folder_name(plan_arg: str, plan, optimizer: str, seed: int, options: dict, 
     folder (the second would overwrite the first's ``result.json``), an edited file never resumes the
     old stages, and the same content in another file resumes. Built-in plans keep their names.
     """
-    import dataclasses
+    from tuners.checkpoint import plan_content
+    from uuv_envs.vehicles import is_vehicle_path
 
-    from uuv_envs.vehicles import is_vehicle_path, vehicle_to_toml
-
-    content: object = dataclasses.asdict(plan)
-    if is_vehicle_path(plan.vehicle_spec):  # a vehicle file's content, not only its path
-        content = [content, vehicle_to_toml(plan.vehicle)]
     builtin = plan_arg in plan_names() and not is_vehicle_path(plan.vehicle_spec)
-    label = plan.name if builtin else f"{plan.name}-{short_hash(content)}"
+    label = plan.name if builtin else f"{plan.name}-{short_hash(plan_content(plan))}"
     return run_folder_name(label, optimizer, seed, options=options, budget_scale=budget_scale,
                            closing_cap_s=closing_cap_s, closing_scenarios=heldout)
 

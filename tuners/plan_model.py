@@ -25,7 +25,7 @@ from tuners.names import check_file_name
 from uuv_envs.envs import ENV_IDS, UUVSquareEnv, UUVStepEnv
 from uuv_envs.gains import DOFS, loop_slots
 from uuv_envs.validation import did_you_mean
-from uuv_envs.vehicles import Vehicle, get_vehicle, vehicle_spec
+from uuv_envs.vehicles import Vehicle, get_vehicle, resolve_vehicle, vehicle_spec
 
 __all__ = ["Stage", "Plan", "check_plan", "FULL_BUDGET_SUFFIX"]
 
@@ -170,10 +170,7 @@ class Stage:
                 raise type(exc)(f"The 'box' parameter of {owner}: {exc}") from None
         prior = None
         if isinstance(self.box, LocalBox):
-            plant = self.env_kwargs.get("plant")
-            veh = self.vehicle
-            if plant is not None and self.env_kwargs.get("vehicle") is not None:
-                plant = veh.plant_with(plant, owner)
+            veh, plant = resolve_vehicle(self.env_kwargs.get("vehicle"), self.env_kwargs.get("plant"), owner)
             rows, scale, prior = self.box.resolve(self.loops, plant, veh)
             object.__setattr__(self, "_local_rows", tuple((float(a), float(b)) for a, b in rows))
             object.__setattr__(self, "_local_scale", scale)

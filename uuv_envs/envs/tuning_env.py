@@ -19,7 +19,7 @@ from uuv_envs.params import PlantConfig
 from uuv_envs.simulation import DEFAULT_DT, Problem, problem, run_problem, run_problem_batch
 from uuv_envs.tasks import StepTask, Task
 from uuv_envs.validation import as_gain_array, as_gain_matrix, check_bool, check_choice, check_vector
-from uuv_envs.vehicles import Vehicle, get_vehicle
+from uuv_envs.vehicles import Vehicle, get_vehicle, resolve_vehicle
 
 __all__ = ["GainTuningEnv", "UUVStepEnv", "UUVSquareEnv", "default_base_gains"]
 
@@ -32,15 +32,6 @@ def default_base_gains(dof: str | None, vehicle: object = None) -> np.ndarray:
     zero. ``vehicle`` is anything :func:`uuv_envs.vehicles.get_vehicle` takes.
     """
     return get_vehicle(vehicle, "default_base_gains").base_gains(dof)
-
-
-def resolve_vehicle(vehicle: object, plant: PlantConfig | None, owner: str) -> tuple[Vehicle, PlantConfig | None]:
-    """The vehicle an environment is given and the plant it flies (:meth:`Vehicle.plant_with`).
-
-    Without a vehicle the plant is ``plant`` as given (VITA-1's when None) and the tasks are VITA-1's.
-    """
-    veh = get_vehicle(vehicle, owner)
-    return veh, (plant if vehicle is None else veh.plant_with(plant, owner))
 
 
 class GainTuningEnv(gym.Env):
@@ -58,7 +49,6 @@ class GainTuningEnv(gym.Env):
         task: Task,
         loops: Sequence[str],
         base_gains: object = None,
-        default_base: np.ndarray,
         vehicle: Vehicle,
         dt: float = DEFAULT_DT,
         plant: PlantConfig | None = None,
@@ -87,7 +77,7 @@ class GainTuningEnv(gym.Env):
             check_choice(d, "loops", owner, DOFS)
         self.loops: tuple[str, ...] = tuple(d for d in DOFS if d in loops)
         if base_gains is None:
-            base = default_base.copy()
+            base = vehicle.base_gains(task.dof if isinstance(task, StepTask) else None)
         else:
             base = np.array(check_vector(base_gains, "base_gains", owner, 18))
         base.setflags(write=False)
@@ -357,7 +347,6 @@ class UUVStepEnv(GainTuningEnv):
             task=task,
             loops=(dof,) if loops is None else loops,
             base_gains=base_gains,
-            default_base=veh.base_gains(dof),
             vehicle=veh,
             dt=dt,
             plant=plant,
@@ -481,7 +470,6 @@ class UUVSquareEnv(GainTuningEnv):
             task=task,
             loops=DOFS if loops is None else loops,
             base_gains=base_gains,
-            default_base=veh.base_gains(None),
             vehicle=veh,
             dt=dt,
             plant=plant,

@@ -15,7 +15,9 @@ from uuv_envs.vehicles.vehicle_file import (
     get_vehicle,
     is_vehicle_path,
     load_vehicle,
+    resolve_vehicle,
     save_vehicle,
+    vehicle_file_text,
     vehicle_from_dict,
     vehicle_spec,
     vehicle_to_toml,
@@ -33,4 +35,6 @@ __all__ = [
     "vehicle_to_toml",
     "vehicle_spec",
     "is_vehicle_path",
+    "vehicle_file_text",
+    "resolve_vehicle",
 ]

@@ -32,13 +32,13 @@ from typing import Any
 
 from uuv_envs.fileio import atomic_write_text
 from uuv_envs.gains import DOFS, TERMS
-from uuv_envs.params import ThrusterParams, VehicleParams
+from uuv_envs.params import PlantConfig, ThrusterParams, VehicleParams
 from uuv_envs.toml_text import toml_value
 from uuv_envs.validation import check_bool, check_real, check_vector, did_you_mean
 from uuv_envs.vehicles.vehicle import THRESHOLD_KEYS, Vehicle
 
 __all__ = ["VEHICLE_NAMES", "DEFAULT_VEHICLE", "get_vehicle", "load_vehicle", "vehicle_from_dict", "vehicle_to_toml",
-           "save_vehicle", "is_vehicle_path", "vehicle_spec"]
+           "save_vehicle", "is_vehicle_path", "vehicle_spec", "vehicle_file_text", "resolve_vehicle"]
 
 #: The shipped vehicles (``uuv_envs/vehicles/<name>.toml``).
 VEHICLE_NAMES: tuple[str, ...] = ("vita1", "bluerov2-heavy")
@@ -275,6 +275,24 @@ def get_vehicle(spec: object = None, owner: str = "get_vehicle") -> Vehicle:
         f"The 'vehicle' parameter of {owner} must be one of {', '.join(map(repr, VEHICLE_NAMES))} or a path to a "
         f".toml vehicle file. Got {spec!r} instead." + did_you_mean(spec, VEHICLE_NAMES)
     )
+
+
+def resolve_vehicle(vehicle: object, plant: PlantConfig | None, owner: str) -> tuple[Vehicle, PlantConfig | None]:
+    """The vehicle an environment (or a stage) is given and the plant it flies (:meth:`Vehicle.plant_with`).
+
+    Without a vehicle the plant is ``plant`` as given (VITA-1's when None) and the tasks are VITA-1's.
+    """
+    veh = get_vehicle(vehicle, owner)
+    return veh, (plant if vehicle is None else veh.plant_with(plant, owner))
+
+
+def vehicle_file_text(spec: object) -> str | None:
+    """The canonical text of the vehicle file ``spec`` names (:func:`vehicle_to_toml`), None for anything else.
+
+    What a checkpoint, a run folder or a plan digest hashes beside a vehicle file's path, so that an
+    edited file is a new run, not the old one resumed.
+    """
+    return vehicle_to_toml(load_vehicle(spec)) if is_vehicle_path(spec) else None  # type: ignore[arg-type]
 
 
 def vehicle_spec(spec: object) -> str | None:
