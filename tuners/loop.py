@@ -25,8 +25,8 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 import uuv_envs  # noqa: F401  (registers the environments)
-from tuners.optimizer import OPTIMIZER_METHODS, Optimizer, check_optimizer_name, load_factory, validate_options
 from tuners.constraints import InfeasibleStageWarning, least_infeasible, penalised, told_constraints
+from tuners.optimizer import OPTIMIZER_METHODS, Optimizer, check_optimizer_name, load_factory, validate_options
 from tuners.plans.model import Stage
 from tuners.results import Evaluation, StageResult
 from tuners.space import SearchSpace

@@ -19,7 +19,8 @@ from threadpoolctl import threadpool_limits
 
 import tuners
 from tuners.backends.bo import BO
-from tuners.gp.feasibility import FeasibilityModel, parse_columns
+from tuners.gp.columns import parse_columns
+from tuners.gp.feasibility import FeasibilityModel
 from tuners.gp.map_hyper import HyperPrior
 from tuners.loop import run_stage
 from tuners.plans.catalogue import staged_plan

@@ -20,7 +20,8 @@ from threadpoolctl import threadpool_limits
 import tuners
 from tuners import SearchSpace, Stage
 from tuners.gp.posterior import Posterior
-from tuners.gp.safe_set import cap_of, expansion_counts, metric_targets, parse_columns
+from tuners.gp.columns import parse_columns
+from tuners.gp.safe_set import cap_of, expansion_counts, metric_targets
 
 CENTRE, RADIUS = np.array([0.5, 0.5]), 0.3
 SEED_POINT = (0.45, 0.55)

@@ -62,7 +62,8 @@ from scipy.stats import qmc
 
 from tuners.backends.base import BaseOptimizer
 from tuners.gp.acquisition import log_expected_improvement, log_expected_improvement_grad
-from tuners.gp.feasibility import FeasibilityModel, merits, parse_columns
+from tuners.gp.columns import parse_columns
+from tuners.gp.feasibility import FeasibilityModel, merits
 from tuners.gp.hyper import Hyper
 from tuners.gp.map_hyper import HyperPrior, fit_map_hyper
 from tuners.gp.posterior import Posterior

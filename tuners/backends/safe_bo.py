@@ -39,10 +39,11 @@ from scipy.special import log_ndtr, ndtri
 
 from tuners.backends.base import BaseOptimizer
 from tuners.gp.acquisition import log_expected_improvement
+from tuners.gp.columns import Column, parse_columns
 from tuners.gp.hyper import Hyper
 from tuners.gp.map_hyper import HyperPrior, fit_map_hyper
 from tuners.gp.posterior import Posterior
-from tuners.gp.safe_set import Column, expansion_counts, fit_metric, metric_targets, parse_columns
+from tuners.gp.safe_set import expansion_counts, fit_metric, metric_targets
 from tuners.gp.trust_region import TrustRegion, box_candidates, perturbation_candidates
 from tuners.gp.warping import warp
 from uuv_envs.validation import check_int, check_real, check_vector

@@ -25,71 +25,21 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 from scipy.special import log_ndtr
 
+from tuners.gp.columns import Column
 from tuners.gp.hyper import Hyper
 from tuners.gp.map_hyper import HyperPrior, fit_map_hyper
 from tuners.gp.posterior import Posterior
-from uuv_envs.constraints import METRICS, as_specification
 
-__all__ = ["INFEASIBLE", "Column", "parse_columns", "violation", "merits", "FeasibilityModel"]
+__all__ = ["INFEASIBLE", "violation", "merits", "FeasibilityModel"]
 
 #: The merit of an infeasible point is this plus its violation: behind every feasible log cost.
 INFEASIBLE = 1e6
 
 _LOG_INV_SQRT_2PI = -0.5 * math.log(2.0 * math.pi)
-
-
-@dataclass(frozen=True)
-class Column:
-    """One told constraint column.
-
-    Attributes
-    ----------
-    index : int
-        Its column in the told values.
-    metric, op : str
-    bound : float
-        In the metric's unit.
-    kind : {"specification", "envelope"}
-    binary : bool
-        A 0-or-1 metric (modelled untransformed, threshold 0.5).
-    """
-
-    index: int
-    metric: str
-    op: str
-    bound: float
-    kind: str
-    binary: bool
-
-    @property
-    def scale(self) -> float:
-        """One unit of violation: ``|bound|``, or 1 for a zero bound (as :func:`tuners.constraints.violation`)."""
-        return abs(self.bound) if self.bound != 0.0 else 1.0
-
-    def metric_values(self, values: np.ndarray) -> np.ndarray:
-        """The metric from the column's constraint values."""
-        return values + self.bound if self.op == "<=" else self.bound - values
-
-    def threshold(self) -> float | None:
-        """The bound in transformed units; None for a bound a 0-or-1 metric always or never meets."""
-        if self.binary:
-            binding = (0.0 <= self.bound < 1.0) if self.op == "<=" else (0.0 < self.bound <= 1.0)
-            return 0.5 if binding else None
-        return math.log1p(max(self.bound, 0.0))
-
-
-def parse_columns(names: Sequence[str], kinds: Sequence[str]) -> tuple[Column, ...]:
-    """The :class:`Column` of each told name (``"overshoot<=10"``) and kind."""
-    out = []
-    for j, (name, kind) in enumerate(zip(names, kinds)):
-        c = as_specification([name]).constraints[0]
-        out.append(Column(j, c.metric, c.op, float(c.bound), str(kind), METRICS[c.metric].unit == "0 or 1"))
-    return tuple(out)
 
 
 def violation(columns: Sequence[Column], values: np.ndarray, cap: float = 10.0) -> np.ndarray:

@@ -3,11 +3,10 @@
 The numerics of the ``safe-bo`` backend (:mod:`tuners.backends.safe_bo`; the design and the
 guarantees are in docs/decisions/safe-bo.md):
 
-* :class:`Column` - one told constraint column (``"overshoot<=50"``), its metric, bound and kind,
-  and the *transform* its model sees: ``log(1 + metric)`` for a ``<=`` bound on a non-negative
-  metric (an overshoot spans 0 to 3,500 % over the attitude boxes, its log a few units), the
-  metric itself otherwise. The transform is strictly increasing, so ``t(metric) <= t(bound)`` is
-  exactly the constraint; columns of one metric share one model (the specification's
+* the *transform* a told column's model sees (:meth:`tuners.gp.columns.Column.to_model`):
+  ``log(1 + metric)`` for a ``<=`` bound on a non-negative metric (an overshoot spans 0 to
+  3,500 % over the attitude boxes, its log a few units), the metric itself otherwise. The
+  transform is strictly increasing, so ``t(metric) <= t(bound)`` is exactly the constraint; columns of one metric share one model (the specification's
   ``overshoot<=10`` and the envelope's ``overshoot<=50``).
 * :func:`metric_targets` - the transformed values of a metric's model, a crash, a NaN and +inf
   (an unmeasured metric) all set to a cap above every bound: unsafe data, never dropped.
@@ -20,101 +19,21 @@ guarantees are in docs/decisions/safe-bo.md):
 
 from __future__ import annotations
 
-import math
-import re
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import cholesky, solve_triangular
 
+from tuners.gp.columns import Column
 from tuners.gp.hyper import Hyper
 from tuners.gp.map_hyper import HyperPrior, fit_map_hyper
 from tuners.gp.posterior import Posterior, matern52
-from uuv_envs.constraints import METRICS
 
-__all__ = ["Column", "parse_columns", "metric_targets", "fit_metric", "posterior_cov", "expansion_counts"]
+__all__ = ["cap_of", "metric_targets", "fit_metric", "posterior_cov", "expansion_counts"]
 
-_NAME = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(<=|>=)\s*(\S+)\s*$")
-#: The episode metrics that are non-negative magnitudes (a ``<=`` bound on them is modelled in log).
-_MAGNITUDES = tuple(m for m in METRICS if m not in ("crashed", "completion"))
 #: How far above the highest bound (transformed units) a crash, NaN or +inf is put: e^3 - 1 =
 #: 19 times the bound plus one on the log scale (an overshoot of 1,000 % against 50 %).
 CAP = 3.0
-
-
-@dataclass(frozen=True)
-class Column:
-    """One told constraint column: ``metric op bound``, its kind and its model's transform.
-
-    Attributes
-    ----------
-    index : int
-        Its column in the told values.
-    metric, op : str
-        ``op`` is ``"<="`` or ``">="``.
-    bound : float
-    kind : str
-        ``"specification"`` or ``"envelope"``.
-    """
-
-    index: int
-    metric: str
-    op: str
-    bound: float
-    kind: str
-
-    @property
-    def log(self) -> bool:
-        """True if the model sees ``log(1 + metric)`` (a ``<=`` bound >= 0 on an episode's non-negative metric)."""
-        return self.op == "<=" and self.bound >= 0 and self.metric in _MAGNITUDES
-
-    @property
-    def key(self) -> tuple[str, bool, str]:
-        """Columns with the same key share one model."""
-        return (self.metric, self.log, self.op)
-
-    @property
-    def crash(self) -> bool:
-        """A crash column: not modelled, a crashed row is unsafe data for every model."""
-        return self.metric == "crashed"
-
-    def to_model(self, values: np.ndarray) -> np.ndarray:
-        """The transformed metric of told ``values`` (value <= 0 met); NaN and +inf give +inf."""
-        v = np.asarray(values, dtype=float)
-        metric = v + self.bound if self.op == "<=" else self.bound - v
-        with np.errstate(invalid="ignore"):
-            t = np.log1p(np.maximum(metric, 0.0)) if self.log else (metric if self.op == "<=" else -metric)
-        return np.where(np.isfinite(v), t, np.inf)
-
-    @property
-    def t_bound(self) -> float:
-        """The bound in the transformed units: met iff the transformed metric is <= it."""
-        if self.log:
-            return math.log1p(self.bound)
-        return self.bound if self.op == "<=" else -self.bound
-
-
-def parse_columns(names: Sequence[str] | None, kinds: Sequence[str] | None, m: int) -> tuple[Column, ...]:
-    """The :class:`Column` of each of ``m`` told columns.
-
-    ``names`` are the stage's ``constraint_names`` (``"metric<=bound"``); a name that does not
-    parse, or no names at all, gives a raw ``c<j> <= 0`` column. ``kinds`` default to
-    ``"envelope"`` (every column a safety constraint).
-    """
-    cols = []
-    for j in range(m):
-        name = names[j] if names is not None and j < len(names) else f"c{j}<=0"
-        kind = kinds[j] if kinds is not None and j < len(kinds) else "envelope"
-        match = _NAME.match(str(name))
-        try:
-            metric, op, bound = match.group(1), match.group(2), float(match.group(3))  # type: ignore[union-attr]
-        except (AttributeError, ValueError):
-            metric, op, bound = f"c{j}", "<=", 0.0
-        if not math.isfinite(bound):
-            metric, op, bound = f"c{j}", "<=", 0.0
-        cols.append(Column(index=j, metric=metric, op=op, bound=bound, kind=str(kind)))
-    return tuple(cols)
 
 
 def cap_of(columns: Sequence[Column]) -> float:

@@ -21,8 +21,8 @@ import numpy as np
 import uuv_envs  # noqa: F401  (registers the environments)
 from tuners.names import check_file_name
 from tuners.plans.local_box import AROUND, LocalBox
-from uuv_envs.envs import ENV_IDS, UUVSquareEnv, UUVStepEnv
 from uuv_envs.constraints import Specification, as_specification
+from uuv_envs.envs import ENV_IDS, UUVSquareEnv, UUVStepEnv
 from uuv_envs.gains import DOFS, loop_slots
 from uuv_envs.validation import did_you_mean
 from uuv_envs.vehicles import Vehicle, get_vehicle, resolve_vehicle, vehicle_spec
