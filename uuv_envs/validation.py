@@ -84,17 +84,19 @@ def check_vector(
     value: object,
     name: str,
     owner: str,
-    length: int,
+    length: int | None,
     *,
     low: float | None = None,
+    high: float | None = None,
     low_open: bool = False,
 ) -> tuple[float, ...]:
-    """Check that ``value`` is a sequence of ``length`` finite reals (each >= ``low`` if given).
+    """Check that ``value`` is a sequence of ``length`` finite reals in ``[low, high]``; return it.
 
-    Only real numbers are accepted, as :func:`check_real` accepts them: a string (``"0.26"``) or
-    a boolean element is a ``TypeError``, not converted as numpy would convert it.
+    ``length`` None accepts any length but zero; ``low_open`` makes the lower bound strict. Only
+    real numbers are accepted, as :func:`check_real` accepts them: a string (``"0.26"``) or a
+    boolean element is a ``TypeError``, not converted as numpy would convert it.
     """
-    expected = f"a sequence of {length} real numbers"
+    expected = "a non-empty sequence of real numbers" if length is None else f"a sequence of {length} real numbers"
     if isinstance(value, (str, bytes)) or (
         isinstance(value, np.ndarray) and value.dtype.kind not in "iuf"
     ):
@@ -110,18 +112,18 @@ def check_vector(
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise TypeError(f"The {name!r} parameter of {owner} must be {expected}. Got {value!r} instead.") from None
-    if arr.shape != (length,):
-        raise ValueError(
-            f"The {name!r} parameter of {owner} must be a sequence of {length} real numbers. Got {value!r} instead."
-        )
+    if arr.ndim != 1 or (length is None and arr.size == 0) or (length is not None and arr.shape != (length,)):
+        raise ValueError(f"The {name!r} parameter of {owner} must be {expected}. Got {value!r} instead.")
     bad = ~np.isfinite(arr)
     if low is not None:
         bad |= (arr <= low) if low_open else (arr < low)
+    if high is not None:
+        bad |= arr > high
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
         raise ValueError(
-            f"The {name!r} parameter of {owner} must hold finite floats {_range_text(low, None, low_open)}. "
-            f"Got {arr[i]!r} at index {i} instead."
+            f"The {name!r} parameter of {owner} must hold finite floats {_range_text(low, high, low_open)}. "
+            f"Got {float(arr[i])!r} at index {i} instead."
         )
     return tuple(float(a) for a in arr)
 

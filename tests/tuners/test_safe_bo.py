@@ -200,7 +200,7 @@ def test_no_safe_point_known_ends_the_stage():
         ({"delta": 1.0}, ValueError, "The 'delta' parameter of SafeBO must be a float in the range"),
         ({"lipschitz": 0.0}, ValueError, "The 'lipschitz' parameter of SafeBO"),
         ({"max_step": 2.0}, ValueError, "The 'max_step' parameter of SafeBO"),
-        ({"safe_seed": (0.5, 1.5)}, ValueError, "The 'safe_seed' parameter of SafeBO must lie in the unit cube"),
+        ({"safe_seed": (0.5, 1.5)}, ValueError, r"The 'safe_seed' parameter of SafeBO must hold finite floats in the range \[0, 1\]"),
         ({"safe_seed": "middle"}, TypeError, "The 'safe_seed' parameter of SafeBO"),
         ({"expand_every": -1}, ValueError, "The 'expand_every' parameter of SafeBO"),
         ({"betta": 2.0}, ValueError, "Did you mean 'beta'"),

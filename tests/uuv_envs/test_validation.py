@@ -275,3 +275,40 @@ def test_square_env_constructor_arguments():
         UUVSquareEnv(waypoints=((1.0, 2.0),))
     with pytest.raises(ValueError, match="'dof'"):
         UUVStepEnv(dof="heave")
+
+
+# ------------------------------------------------------------------ check_vector
+@pytest.mark.parametrize(
+    "value, length, bounds, error, match",
+    [
+        ((0.1, 0.2), 3, {}, ValueError, r"must be a sequence of 3 real numbers"),
+        ((), None, {}, ValueError, r"must be a non-empty sequence of real numbers"),
+        (((0.1, 0.2),), None, {}, ValueError, r"must be a non-empty sequence of real numbers"),
+        ("0.1", None, {}, TypeError, r"must be a non-empty sequence of real numbers"),
+        ((0.1, True), None, {}, TypeError, r"which holds True"),
+        ((0.5, 1.5), None, {"low": 0.0, "high": 1.0}, ValueError, r"in the range \[0, 1\]\. Got 1\.5 at index 1"),
+        ((0.0, 0.5), None, {"low": 0.0, "high": 1.0, "low_open": True}, ValueError, r"in the range \(0, 1\]\. Got 0\.0 at index 0"),
+        ((math.nan,), 1, {}, ValueError, r"finite floats"),
+    ],
+)
+def test_check_vector_names_the_value_and_what_was_expected(value, length, bounds, error, match):
+    from uuv_envs.validation import check_vector
+
+    with pytest.raises(error, match=match):
+        check_vector(value, "v", "Owner", length, **bounds)
+
+
+def test_check_vector_returns_floats_of_any_length_when_no_length_is_asked():
+    from uuv_envs.validation import check_vector
+
+    assert check_vector(np.array([1, 2]), "v", "Owner", None, high=2.0) == (1.0, 2.0)
+    assert check_vector([0.25], "v", "Owner", 1, low=0.0, low_open=True) == (0.25,)
+
+
+@pytest.mark.parametrize("backend, owner", [("bo", "BO"), ("safe-bo", "SafeBO")])
+@pytest.mark.parametrize("scales, error", [("0.1", TypeError), ((), ValueError), ((0.1, 0.0), ValueError), ((1.5,), ValueError)])
+def test_local_scales_of_both_gp_backends_are_one_check(backend, owner, scales, error):
+    import tuners
+
+    with pytest.raises(error, match=rf"The 'local_scales' parameter of {owner}"):
+        tuners.check_options(backend, {"local_scales": scales})

@@ -69,7 +69,7 @@ from tuners.gp.map_hyper import HyperPrior, fit_map_hyper
 from tuners.gp.posterior import Posterior
 from tuners.gp.trust_region import TrustRegion, box_candidates, perturbation_candidates
 from tuners.gp.warping import WARPINGS, warp
-from uuv_envs.validation import check_bool, check_choice, check_int, check_real
+from uuv_envs.validation import check_bool, check_choice, check_int, check_real, check_vector
 
 __all__ = ["BO"]
 
@@ -197,13 +197,8 @@ class _Options:
         check_real(self.length_scale_log_sd, "length_scale_log_sd", o, low=0.0)
         check_int(self.n_candidates, "n_candidates", o, low=1)
         check_int(self.n_local, "n_local", o, low=0)
-        if isinstance(self.local_scales, (str, bytes)) or not hasattr(self.local_scales, "__iter__"):
-            raise TypeError(
-                f"The 'local_scales' parameter of {o} must be a sequence of floats. Got {self.local_scales!r} instead."
-            )
-        for s in self.local_scales:
-            check_real(s, "local_scales", o, low=0.0, high=1.0, low_open=True)
-        object.__setattr__(self, "local_scales", tuple(float(s) for s in self.local_scales))
+        scales = check_vector(self.local_scales, "local_scales", o, None, low=0.0, high=1.0, low_open=True)
+        object.__setattr__(self, "local_scales", scales)
         check_int(self.n_polish, "n_polish", o, low=0)
         check_int(self.n_rescore, "n_rescore", o, low=0)
         check_bool(self.face_points, "face_points", o)

@@ -127,12 +127,8 @@ class _Options:
         if self.delta >= 1.0:
             raise ValueError(f"The 'delta' parameter of {o} must be a float in the range (0, 1). Got {self.delta!r} instead.")
         if self.safe_seed is not None:
-            if isinstance(self.safe_seed, (str, bytes)) or not hasattr(self.safe_seed, "__len__"):
-                raise TypeError(f"The 'safe_seed' parameter of {o} must be a sequence of floats. Got {self.safe_seed!r} instead.")
-            seed = np.array(check_vector(self.safe_seed, "safe_seed", o, len(self.safe_seed)))
-            if seed.min() < 0.0 or seed.max() > 1.0:
-                raise ValueError(f"The 'safe_seed' parameter of {o} must lie in the unit cube. Got {self.safe_seed!r} instead.")
-            object.__setattr__(self, "safe_seed", tuple(float(v) for v in seed))
+            # a point of the unit cube (the stage's dimension is checked against the context)
+            object.__setattr__(self, "safe_seed", check_vector(self.safe_seed, "safe_seed", o, None, low=0.0, high=1.0))
         if self.max_step is not None:
             check_real(self.max_step, "max_step", o, low=0.0, high=1.0, low_open=True)
         if self.lipschitz is not None:
@@ -141,11 +137,8 @@ class _Options:
         check_int(self.n_expanders, "n_expanders", o, low=1)
         check_int(self.n_candidates, "n_candidates", o, low=1)
         check_int(self.n_local, "n_local", o, low=0)
-        if isinstance(self.local_scales, (str, bytes)) or not hasattr(self.local_scales, "__iter__"):
-            raise TypeError(f"The 'local_scales' parameter of {o} must be a sequence of floats. Got {self.local_scales!r} instead.")
-        for s in self.local_scales:
-            check_real(s, "local_scales", o, low=0.0, high=1.0, low_open=True)
-        object.__setattr__(self, "local_scales", tuple(float(s) for s in self.local_scales))
+        scales = check_vector(self.local_scales, "local_scales", o, None, low=0.0, high=1.0, low_open=True)
+        object.__setattr__(self, "local_scales", scales)
         check_real(self.length_scale_min, "length_scale_min", o, low=0.0, low_open=True)
         check_real(self.length_scale_max, "length_scale_max", o, low=self.length_scale_min, low_open=True)
         check_real(self.safety_length_scale_median, "safety_length_scale_median", o, low=0.0, low_open=True)
