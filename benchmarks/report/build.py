@@ -25,6 +25,7 @@ import numpy as np
 from benchmarks.report import comparison as C
 from benchmarks.report import flights as F
 from benchmarks.report import judging as J
+from benchmarks.report import risk as RK
 from benchmarks.report import safety as SF
 from benchmarks.report import sections as S
 from benchmarks.report import tables as T
@@ -45,6 +46,7 @@ CSV_FILES = (
     "performance.csv", "cost.csv", "targets.csv", "success.csv", "paper_hits.csv", "anytime.csv", "data_profiles.csv",
     "performance_profiles.csv", "staged_vs_simultaneous.csv", "scores.csv", "winrate.csv", "runs.csv",
     "square_plans.csv", "verdict_by_vehicle.csv", "leaders_by_vehicle.csv", "safety.csv", "specification.csv",
+    "unsafe_staged_vs_simultaneous.csv", "unsafe_verdict.csv", "unsafe_leaders.csv",
 )
 
 
@@ -71,6 +73,9 @@ class ReportTables:
     runs: Table
     safety: Table
     specification: Table
+    unsafe_staged_vs_simultaneous: Table
+    unsafe_verdict: Table
+    unsafe_leaders: Table
     times: dict[float, np.ndarray]
     n_problems: int
     left_out: int
@@ -125,6 +130,7 @@ def report_tables(runs: list[Run], flights: F.Flights, design_notes: Sequence[st
     comps = C.comparisons(runs, flights)
     verdicts = C.verdict(comps)
     opts, rate = T.winrate(runs)
+    risks = RK.risk_comparisons(runs)
     return ReportTables(
         performance=T.performance_table(runs, designed), cost=T.cost_table(runs), targets=T.target_table(runs),
         success=T.success_table(runs), paper_hits=T.paper_hits_table(runs), anytime=T.anytime_table(runs),
@@ -132,7 +138,9 @@ def report_tables(runs: list[Run], flights: F.Flights, design_notes: Sequence[st
         staged_vs_simultaneous=C.comparison_table(comps), verdicts=tuple(verdicts),
         verdict_by_vehicle=C.verdict_table(verdicts), leaders_by_vehicle=C.leaders_table(runs),
         square_plans=C.square_table(runs), scores=T.score_table(runs), winrate=T.winrate_table(opts, rate),
-        runs=runs_table(runs), safety=SF.safety_table(runs), specification=SF.specification_table(runs), times=times,
+        runs=runs_table(runs), safety=SF.safety_table(runs), specification=SF.specification_table(runs),
+        unsafe_staged_vs_simultaneous=RK.risk_comparison_table(risks), unsafe_verdict=RK.risk_verdict_table(risks),
+        unsafe_leaders=RK.risk_leaders_table(runs), times=times,
         n_problems=len(problems), left_out=left_out, design_notes=tuple(design_notes), safety_notes=tuple(safety_notes),
     )
 
@@ -230,7 +238,12 @@ def make_report(root: Path, runs: list[Run], records: Sequence[dict[str, Any]], 
                        "Every figure is on the paper's eTxIAE, also for the plans whose optimiser was told the progress "
                        "cost (docs/objectives.md). Evaluation counts are censored at the budget (`>N`: not reached in "
                        "half the runs).", t.square_plans),
-        S.safety_section(t.safety, t.specification, t.safety_notes),
+        S.safety_section(t.safety, t.specification, t.safety_notes, t.unsafe_verdict, t.unsafe_leaders),
+        S.text_section("Unsafe evaluations per run, staged against simultaneous (rank-sum test, whole campaign and "
+                       "equal counts)", "detail",
+                       "Each row: the unsafe evaluations per run of the staged plan against one simultaneous plan of "
+                       "the same kind (with or without a specification), one optimiser; see "
+                       "`benchmarks.report.risk.risk_comparisons`.", t.unsafe_staged_vs_simultaneous),
         S.text_section("Success rates per plan (Wilson 95 %)", "detail", t.success),
         S.text_section("Threshold hits on the paper's stage groups, beside the recorded MATLAB runs", "detail",
                        t.paper_hits),

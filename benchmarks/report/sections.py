@@ -19,7 +19,8 @@ from benchmarks.report.tables import robustness_table
 from tuners.paper import SIMULTANEOUS, STAGED
 
 __all__ = ["verdict_section", "statistics_section", "can_and_cannot_section", "robustness_section", "text_section",
-           "figures_section", "safety_section", "budgets_text", "CAN_AND_CANNOT", "SAFETY_TEXT"]
+           "figures_section", "safety_section", "budgets_text", "CAN_AND_CANNOT", "SAFETY_TEXT",
+           "RISK_TEXT", "LEADERS_TEXT"]
 
 CAN_AND_CANNOT = (
     "**Success rates** (Wilson score 95 % intervals): per optimiser and stage the seeds are independent trials, so the "
@@ -191,11 +192,26 @@ SAFETY_TEXT = (
 )
 
 
-def safety_section(safety: Table, specification: Table, notes: Sequence[str] = ()) -> Section:
-    """What each optimiser risks and whether it meets the specification: a table per plan family (:mod:`.safety`)."""
+RISK_TEXT = (
+    "Per vehicle, the optimisers for which the staged plan flies fewer unsafe evaluations per run than a simultaneous "
+    "plan of the same kind (with or without a specification), alike, or more: two-sided rank-sum test of the runs' "
+    "counts, p < 0.05, over the whole campaign and over each run's first evaluations up to the staged plan's budget."
+)
+LEADERS_TEXT = (
+    "Per plan, the optimisers ranked by their median unsafe evaluations per run, each against the one with the fewest "
+    "(rank-sum test, no correction for the several tests)."
+)
+
+
+def safety_section(safety: Table, specification: Table, notes: Sequence[str] = (), verdict: Table | None = None,
+                   leaders: Table | None = None) -> Section:
+    """What each optimiser risks and whether it meets the specification: a table per plan family (:mod:`.safety`),
+    then the tests on unsafe evaluations per run (:mod:`.risk`)."""
     blocks: list[Any] = [Paragraph(prose(SAFETY_TEXT))]
     if notes:
         blocks.append(Paragraph(("Not judged here: " + " ".join(notes),)))
+    if verdict is not None and len(verdict):
+        blocks += [Paragraph((Strong(("Does staging lower the risk?",)), " " + RISK_TEXT)), verdict]
     for family in FAMILIES:
         risk, spec = family_rows(safety, family), family_rows(specification, family)
         if not len(risk):
@@ -205,6 +221,9 @@ def safety_section(safety: Table, specification: Table, notes: Sequence[str] = (
         if len(spec):
             blocks += [Paragraph((f"{family.capitalize()} plans with a specification, per stage: how soon and how well "
                                   "it is met.",)), spec]
+    if leaders is not None and len(leaders):
+        blocks += [Paragraph((Strong(("Which optimiser flies fewest unsafe evaluations?",)), " " + LEADERS_TEXT)),
+                   leaders]
     if len(blocks) == 1:
         blocks.append(Paragraph(("(no finished runs yet)",)))
     return Section("Safety and the specification (unsafe evaluations, feasibility; Wilson 95 %)", "headline",
