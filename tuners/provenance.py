@@ -76,8 +76,31 @@ def blas_info() -> list[dict[str, Any]]:
     return [{k: pool.get(k) for k in POOL_FIELDS} for pool in threadpool_info()]
 
 
+def simd_info() -> dict[str, Any]:
+    """The CPU features numerical code dispatches on: ``{"numpy", "llvm_cpu"}``.
+
+    ``numpy`` is numpy's SIMD extensions (``baseline``, ``found``, ``not found``: its ufuncs pick
+    kernels by these at run time, and an AVX-512 transcendental need not round as an AVX2 one
+    does); ``llvm_cpu`` is LLVM's name of this CPU (e.g. ``znver3``), the target numba compiles the
+    kernel for. Two machines with one CPU brand string can differ in both.
+    """
+    import numpy
+
+    try:
+        simd = numpy.show_config(mode="dicts").get("SIMD Extensions")
+    except (TypeError, AttributeError):  # numpy without the dicts mode
+        simd = None
+    try:
+        from llvmlite import binding
+
+        llvm_cpu = binding.get_host_cpu_name()
+    except (ImportError, AttributeError):
+        llvm_cpu = None
+    return {"numpy": simd, "llvm_cpu": llvm_cpu}
+
+
 def machine() -> dict[str, Any]:
-    """``{"cpu", "machine", "system", "python", "cpu_count", "openblas_coretype", "blas"}`` of this process."""
+    """``{"cpu", "machine", "system", "python", "cpu_count", "openblas_coretype", "blas", "simd"}`` of this process."""
     return {
         "cpu": cpu_model(),
         "machine": platform.machine(),
@@ -86,6 +109,7 @@ def machine() -> dict[str, Any]:
         "cpu_count": os.cpu_count(),
         "openblas_coretype": os.environ.get("OPENBLAS_CORETYPE"),
         "blas": blas_info(),
+        "simd": simd_info(),
     }
 
 

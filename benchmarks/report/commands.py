@@ -67,10 +67,12 @@ def robustness_command(data: dict[str, Any] | None, root: Path) -> str:
 
 
 def machine_label(machine: dict[str, Any]) -> str:
-    """'CPU, cores, BLAS kernels' of a record's machine (GP trajectories depend on the BLAS kernel)."""
+    """'CPU, cores, LLVM target, BLAS kernels' of a record's machine (GP trajectories depend on the BLAS kernel)."""
     blas = sorted({f"{b.get('internal_api')} {b.get('version')} ({b.get('architecture')})"
                    for b in machine.get("blas") or () if b.get("user_api") == "blas"})
-    return (f"{machine.get('cpu')} ({machine.get('machine')}, {machine.get('cpu_count')} cores), BLAS "
+    simd = machine.get("simd") if isinstance(machine.get("simd"), dict) else {}
+    target = f", LLVM target {simd['llvm_cpu']}" if simd.get("llvm_cpu") else ""
+    return (f"{machine.get('cpu')} ({machine.get('machine')}, {machine.get('cpu_count')} cores{target}), BLAS "
             + (", ".join(blas) or "unknown"))
 
 

@@ -22,6 +22,12 @@ def test_machine_names_the_cpu_and_the_blas_kernels_of_this_process():
         for key in ("architecture", "internal_api", "version"):
             assert isinstance(pool[key], str) and pool[key], (key, pool)
         assert isinstance(pool["num_threads"], int) and pool["num_threads"] >= 1
+    # the features numpy's ufuncs and numba's code are built for (not in the CPU's brand string)
+    import numpy as np
+    from llvmlite import binding
+
+    assert m["simd"]["llvm_cpu"] == binding.get_host_cpu_name() and m["simd"]["llvm_cpu"]
+    assert m["simd"]["numpy"]["found"] == np.show_config(mode="dicts")["SIMD Extensions"]["found"]
 
 
 def test_the_kernel_forced_by_openblas_coretype_is_the_one_recorded():
