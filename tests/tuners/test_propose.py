@@ -94,6 +94,7 @@ def test_a_proposed_plan_runs_unchanged(tmp_path):
     assert len(res.final_gains) == 18
 
 
+@pytest.mark.slow  # builds the model-based design (about 10 s on its first call in a process)
 def test_a_plan_with_local_boxes_and_initial_points_round_trips_through_toml(tmp_path):
     from tuners.plans import get_plan, load_plan
     from tuners.plans.toml import write_plan

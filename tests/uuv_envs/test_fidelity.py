@@ -65,15 +65,16 @@ def _quantiles(err: np.ndarray) -> tuple[float, float, float, float]:
 
 @pytest.fixture(scope="module")
 def step_results(step_runs):
-    """Per step run: recorded costs, ours at dt and ours at dt / 2."""
-    out = []
-    for run in step_runs:
-        g = full_gains(run)
-        task = StepTask(dof=run["dof"])
-        a = simulate_batch(g, task, dt=DT)
-        b = simulate_batch(g, task, dt=DT / 2)
-        out.append((run, g, recorded_costs(run), a, b))
-    return out
+    """Per step run: the run, its gains, the recorded costs and ours at dt."""
+    return [(run, g, recorded_costs(run), simulate_batch(g, StepTask(dof=run["dof"]), dt=DT))
+            for run, g in ((run, full_gains(run)) for run in step_runs)]
+
+
+def _converged(run, n):
+    """The evaluations of ``run`` converged in dt: all but :data:`CHAOTIC` (the slow test below shows it at dt / 2)."""
+    mask = np.ones(n, bool)
+    mask[[i for dof, r, i in CHAOTIC if (dof, r) == (run["dof"], run["run"])]] = False
+    return mask
 
 
 def test_reference_data_is_complete(simulink_runs, step_runs, square_run):
@@ -91,18 +92,20 @@ def test_reference_data_is_complete(simulink_runs, step_runs, square_run):
 def test_step_costs_converged_in_dt_except_the_chaotic_episode(step_results):
     """Only the documented tumbling episode changes by more than 1e-3 when dt is halved."""
     unconverged = set()
-    for run, _, _, a, b in step_results:
+    for run, g, _, a in step_results:
+        b = simulate_batch(g, StepTask(dof=run["dof"]), dt=DT / 2)
         assert not a.crashed.any() and not b.crashed.any()
         conv = np.abs(a.cost - b.cost) / np.abs(b.cost)
         unconverged |= {(run["dof"], run["run"], int(i)) for i in np.flatnonzero(conv > CONVERGENCE_RTOL)}
+        assert np.array_equal(conv <= CONVERGENCE_RTOL, _converged(run, len(conv)))
     assert unconverged == CHAOTIC
 
 
 def test_every_converged_step_evaluation_matches_simulink(step_results):
     errors = []
     worst = (0.0, None)
-    for run, _, rec, a, b in step_results:
-        converged = np.abs(a.cost - b.cost) / np.abs(b.cost) <= CONVERGENCE_RTOL
+    for run, _, rec, a in step_results:
+        converged = _converged(run, len(rec))
         rel = np.abs(a.cost - rec) / rec
         errors.append(rel[converged])
         i = int(np.argmax(np.where(converged, rel, -1.0)))
@@ -129,7 +132,7 @@ def test_every_converged_step_evaluation_matches_simulink(step_results):
 def test_chaotic_step_episode_at_the_default_dt(step_results):
     """The unconverged episode is excluded from the step statistics, but not unbounded."""
     ((dof, run_id, i),) = CHAOTIC
-    (run, _, rec, a, _) = next(r for r in step_results if r[0]["dof"] == dof and r[0]["run"] == run_id)
+    (run, _, rec, a) = next(r for r in step_results if r[0]["dof"] == dof and r[0]["run"] == run_id)
     rel = abs(a.cost[i] - rec[i]) / rec[i]
     print(f"\n[fidelity] chaotic roll episode at dt={DT:g}: rel. error {rel:.3e}")
     assert rel <= CHAOTIC_RTOL
@@ -162,15 +165,9 @@ def test_chaotic_roll_episode_brackets_the_recorded_cost(step_runs):
     assert abs(values[-1] - rec) / rec <= CHAOTIC_FINE_RTOL
 
 
-@pytest.fixture(scope="module")
-def square_results(square_run):
-    g = full_gains(square_run)
-    return g, recorded_costs(square_run), simulate_batch(g, SquareTask())
-
-
 @pytest.mark.slow
-def test_square_log_costs_match_simulink(square_results):
-    _, rec, b = square_results
+def test_square_log_costs_match_simulink(square_run):
+    rec, b = recorded_costs(square_run), simulate_batch(full_gains(square_run), SquareTask())
     assert not b.crashed.any()
     assert np.all(np.isfinite(b.log_cost))
     nc = ~b.completed
@@ -188,18 +185,20 @@ def test_square_log_costs_match_simulink(square_results):
     assert largest <= SQUARE_MAX_DLOG
 
 
-def test_square_best_evaluation_completes_like_simulink(square_results):
-    g, rec, b = square_results
+def test_square_best_evaluation_completes_like_simulink(square_run):
+    rec = recorded_costs(square_run)
     i = int(np.argmin(rec))
-    assert b.completed[i] and not b.crashed[i]
-    assert b.waypoints_reached[i] == 8
-    assert abs(b.completion_time_s[i] - SQUARE_BEST_COMPLETION_S) <= SQUARE_BEST_COMPLETION_TOL_S
+    g = full_gains(square_run)[i : i + 1]
+    b = simulate_batch(g, SquareTask())  # the best evaluation alone (the slow test above flies all 311)
+    assert b.completed[0] and not b.crashed[0]
+    assert b.waypoints_reached[0] == 8
+    assert abs(b.completion_time_s[0] - SQUARE_BEST_COMPLETION_S) <= SQUARE_BEST_COMPLETION_TOL_S
     # its eTxIAE is dominated by e^t at completion, so the cost agrees within a few per cent
-    assert abs(b.log_cost[i] - math.log(rec[i])) <= SQUARE_BEST_DLOG
+    assert abs(b.log_cost[0] - math.log(rec[i])) <= SQUARE_BEST_DLOG
     # and the single-episode path agrees (completion time to the check interval)
-    ep = simulate(g[i], SquareTask())
-    assert ep.completed and abs(ep.completion_time_s - b.completion_time_s[i]) <= 1e-3
-    print(f"\n[fidelity] square best evaluation: completed at {b.completion_time_s[i]:.4f} s (Simulink ~47.05 s)")
+    ep = simulate(g[0], SquareTask())
+    assert ep.completed and abs(ep.completion_time_s - b.completion_time_s[0]) <= 1e-3
+    print(f"\n[fidelity] square best evaluation: completed at {b.completion_time_s[0]:.4f} s (Simulink ~47.05 s)")
 
 
 def test_manual_gains_square_300s():
