@@ -243,3 +243,62 @@ def test_runs_through_run_stage_on_a_yaw_stage_from_the_manual_gains():
     assert len(r.evaluations) == 6
     np.testing.assert_allclose(r.evaluations[0].gains, [0.04, 0.0, 0.18])  # the manual yaw gains
     assert r.n_unsafe == 0
+
+
+def _ball_run(seed: int, budget: int, **options):
+    """safe-bo in 18-D: the safe set the ball of radius 0.3 about the centre, the cost's minimum at 0.85 outside it.
+
+    The safety value ``|u - c|^2 / 0.09 - 1`` is Lipschitz in the L-infinity distance over the
+    cube with constant ``max |grad|_1 = 2 * 18 * 0.5 / 0.09 = 200``, so ``lipschitz=200`` is a true
+    constant; at the seed (0.05 from the centre in every coordinate) its margin 0.9 certifies a
+    ball of L-infinity radius 0.0045 only, which no trust-region candidate of side 0.2 reaches.
+    """
+    d = 18
+    centre, seed_point = np.full(d, 0.5), np.full(d, 0.45)
+
+    def safety(u):
+        return ((np.atleast_2d(u) - centre) ** 2).sum(1) / 0.09 - 1.0
+
+    def f(u):
+        return 0.1 + ((np.atleast_2d(u) - 0.85) ** 2).sum(1)
+
+    opt = tuners.make_optimizer("safe-bo", context=fake_context(budget, safe=seed_point, dim=d), seed=seed,
+                                lipschitz=200.0, **options)
+    pts = []
+    with threadpool_limits(limits=1):
+        while len(pts) < budget:
+            u = opt.ask(1)
+            c = f(u)
+            opt.tell(u, c, np.log(c), constraints=safety(u)[:, None])
+            pts.append(u[0])
+    pts = np.array(pts)
+    return pts, safety(pts), f(pts)
+
+
+def test_in_18_d_it_leaves_the_seed_along_lines_and_stays_safe():
+    """With the trust region alone (``n_lines=0``) every ask after the seed repeats it; the lines move it, safely."""
+    for seed in range(2):
+        pts, safe, f = _ball_run(seed, 40, n_lines=0)
+        assert len(np.unique(pts.round(12), axis=0)) == 1  # stuck at the seed: nothing certified
+        pts, safe, f = _ball_run(seed, 40)
+        assert np.all(safe <= 0.0)
+        assert len(np.unique(pts.round(12), axis=0)) > 20
+        assert f.min() < f[0] - 0.05  # towards the cost's minimum, inside the ball
+
+
+def test_line_candidates_lie_on_lines_at_the_geometric_distances():
+    from tuners.gp.trust_region import line_candidates
+
+    rng = np.random.default_rng(0)
+    anchors = np.array([[0.5] * 18, [0.4] * 18])
+    pts = line_candidates(anchors, 6, 5, 1e-3, 0.1, 4.0, rng).reshape(6, 10, 18)
+    steps = np.geomspace(1e-3, 0.1, 5)
+    for j in range(6):
+        delta = pts[j] - anchors[j % 2]
+        np.testing.assert_allclose(np.linalg.norm(delta, axis=1), np.concatenate([steps, steps]), rtol=1e-12)
+        v = delta[0] / np.linalg.norm(delta[0])  # the first five points go along v, the last five against it
+        unit = delta / np.linalg.norm(delta, axis=1, keepdims=True)
+        np.testing.assert_allclose(unit, np.vstack([np.tile(v, (5, 1)), np.tile(-v, (5, 1))]), atol=1e-12)
+        assert 1 <= np.count_nonzero(v) <= 18
+    clipped = line_candidates(np.zeros((1, 3)), 4, 3, 0.1, 2.0, 3.0, rng)
+    assert clipped.min() >= 0.0 and clipped.max() <= 1.0

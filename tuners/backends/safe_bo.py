@@ -44,7 +44,7 @@ from tuners.gp.hyper import Hyper
 from tuners.gp.map_hyper import HyperPrior, fit_map_hyper
 from tuners.gp.posterior import Posterior
 from tuners.gp.safe_set import expansion_counts, fit_metric, metric_targets
-from tuners.gp.trust_region import TrustRegion, box_candidates, perturbation_candidates
+from tuners.gp.trust_region import TrustRegion, box_candidates, line_candidates, perturbation_candidates
 from tuners.gp.warping import warp
 from uuv_envs.validation import check_int, check_real, check_vector
 
@@ -93,9 +93,15 @@ class _Options:
     refit_every : int
         Iterations between hyperparameter refits once there are 30 points (every one before).
     trust_region_dim : int
-        Above this dimension the candidates are a trust region around the incumbent.
+        Above this dimension the candidates are a trust region around the incumbent and lines
+        through the incumbent and observed safe points (:func:`tuners.gp.trust_region.line_candidates`).
     tr_length_init, tr_length_min, tr_length_max : float
         Its side (unit-cube widths).
+    n_lines, n_line_steps : int
+        High dimension: lines per iteration, and points on either side of each line's anchor.
+    line_step_min : float
+        High dimension: the shortest distance along a line (unit-cube widths); the longest is
+        half the trust region's side.
     """
 
     beta: float | None = None
@@ -118,6 +124,9 @@ class _Options:
     tr_length_init: float = 0.2
     tr_length_min: float = 0.01
     tr_length_max: float = 0.8
+    n_lines: int = 32
+    n_line_steps: int = 12
+    line_step_min: float = 1e-3
 
     def __post_init__(self) -> None:
         o = "SafeBO"
@@ -149,6 +158,9 @@ class _Options:
         check_real(self.tr_length_min, "tr_length_min", o, low=0.0, low_open=True)
         check_real(self.tr_length_init, "tr_length_init", o, low=self.tr_length_min, low_open=True)
         check_real(self.tr_length_max, "tr_length_max", o, low=self.tr_length_init)
+        check_int(self.n_lines, "n_lines", o, low=0)
+        check_int(self.n_line_steps, "n_line_steps", o, low=1)
+        check_real(self.line_step_min, "line_step_min", o, low=0.0, high=self.tr_length_min / 2, low_open=True)
 
 
 _Options.__name__ = "Options"
@@ -337,10 +349,17 @@ class SafeBO(BaseOptimizer):
 
     def _candidates(self, center: np.ndarray, cost: Posterior) -> np.ndarray:
         o = self.options
+        safe = np.flatnonzero(self._safe_rows())
         if self.tr is not None:
             lo, hi = self.tr.bounds(center, cost.length_scale)
-            return perturbation_candidates(center, lo, hi, o.n_candidates, min(20.0, self.dim), self.rng)
-        safe = np.flatnonzero(self._safe_rows())
+            parts = [perturbation_candidates(center, lo, hi, o.n_candidates, min(20.0, self.dim), self.rng)]
+            if o.n_lines:
+                picks = self.rng.choice(safe, size=min(3, len(safe)), replace=False) if len(safe) else []
+                anchors = np.vstack([center] + [self._x[i] for i in [*picks, *safe[-1:]]])
+                parts.append(line_candidates(anchors, o.n_lines, o.n_line_steps, o.line_step_min,
+                                             max(0.5 * self.tr.length, 2 * o.line_step_min), min(20.0, self.dim),
+                                             self.rng))
+            return np.vstack(parts)
         picks = self.rng.choice(safe, size=min(3, len(safe)), replace=False) if len(safe) else []
         anchors = [center] + [self._x[i] for i in [*picks, *safe[-1:]]]
         parts = [self.rng.random((o.n_candidates, self.dim))]

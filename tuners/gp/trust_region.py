@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["TrustRegion", "box_candidates", "perturbation_candidates"]
+__all__ = ["TrustRegion", "box_candidates", "perturbation_candidates", "line_candidates"]
 
 
 @dataclass(kw_only=True)
@@ -105,3 +105,36 @@ def perturbation_candidates(
     none = ~mask.any(1)
     mask[none, rng.integers(0, d, size=int(none.sum()))] = True
     return np.where(mask, pts, center)
+
+
+def line_candidates(
+    anchors: np.ndarray, n_lines: int, n_steps: int, s_min: float, s_max: float, perturb_coords: float,
+    rng: np.random.Generator,
+) -> np.ndarray:
+    """Points along random lines through ``anchors`` at geometric distances (LineBO-style).
+
+    Each of ``n_lines`` lines runs through one anchor (in turn) along a random unit direction that
+    moves a random subset of coordinates (each with probability ``min(1, perturb_coords / d)``, at
+    least one); on it, ``n_steps`` points on either side at Euclidean distances geometrically
+    spaced from ``s_min`` to ``s_max`` (unit-cube widths), clipped to the cube. In high dimension
+    a uniform box of side ``s_max`` holds no point within ``s_min`` of its centre; these lines do,
+    so a rule that certifies only near observed points (a Lipschitz ball, a GP's confident
+    region) finds candidates at every scale (Kirschner et al. 2019, "Adaptive and safe Bayesian
+    optimization in high dimensions via one-dimensional subspaces", ICML).
+
+    Returns
+    -------
+    ndarray, shape (2 n_lines n_steps, d)
+    """
+    a = np.atleast_2d(np.asarray(anchors, dtype=float))
+    d = a.shape[1]
+    mask = rng.random((n_lines, d)) < min(1.0, perturb_coords / d)
+    none = ~mask.any(1)
+    mask[none, rng.integers(0, d, size=int(none.sum()))] = True
+    v = np.where(mask, rng.standard_normal((n_lines, d)), 0.0)
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    steps = np.geomspace(s_min, s_max, n_steps)
+    signed = np.concatenate([steps, -steps])
+    origin = a[np.arange(n_lines) % len(a)]
+    pts = origin[:, None, :] + signed[None, :, None] * v[:, None, :]
+    return np.clip(pts.reshape(-1, d), 0.0, 1.0)
