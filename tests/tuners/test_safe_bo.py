@@ -19,8 +19,8 @@ from threadpoolctl import threadpool_limits
 
 import tuners
 from tuners import SearchSpace, Stage
-from tuners.gp.posterior import Posterior
 from tuners.gp.columns import parse_columns
+from tuners.gp.posterior import Posterior
 from tuners.gp.safe_set import cap_of, expansion_counts, metric_targets
 
 CENTRE, RADIUS = np.array([0.5, 0.5]), 0.3
@@ -151,7 +151,8 @@ def test_infinite_values_and_crashes_are_unsafe_data():
     u = opt.ask(1)
     opt.tell(u, np.array([1.0]), np.array([0.0]), constraints=np.array([[-2.0, 0.0, -42.0]]))
     x = np.array([[0.9, 0.9], [0.1, 0.9]])
-    opt.tell(x, np.array([1e9, 1e9]), np.array([20.7, 20.7]), constraints=np.array([[np.inf, 0.0, np.inf], [np.nan, 1.0, np.nan]]))
+    told = np.array([[np.inf, 0.0, np.inf], [np.nan, 1.0, np.nan]])
+    opt.tell(x, np.array([1e9, 1e9]), np.array([20.7, 20.7]), constraints=told)
     u = opt.ask(1)
     assert u.shape == (1, 2) and np.all(np.isfinite(u)) and u.min() >= 0 and u.max() <= 1
 
@@ -200,7 +201,8 @@ def test_no_safe_point_known_ends_the_stage():
         ({"delta": 1.0}, ValueError, "The 'delta' parameter of SafeBO must be a float in the range"),
         ({"lipschitz": 0.0}, ValueError, "The 'lipschitz' parameter of SafeBO"),
         ({"max_step": 2.0}, ValueError, "The 'max_step' parameter of SafeBO"),
-        ({"safe_seed": (0.5, 1.5)}, ValueError, r"The 'safe_seed' parameter of SafeBO must hold finite floats in the range \[0, 1\]"),
+        ({"safe_seed": (0.5, 1.5)}, ValueError,
+         r"The 'safe_seed' parameter of SafeBO must hold finite floats in the range \[0, 1\]"),
         ({"safe_seed": "middle"}, TypeError, "The 'safe_seed' parameter of SafeBO"),
         ({"expand_every": -1}, ValueError, "The 'expand_every' parameter of SafeBO"),
         ({"betta": 2.0}, ValueError, "Did you mean 'beta'"),
