@@ -304,3 +304,24 @@ def test_line_candidates_lie_on_lines_at_the_geometric_distances():
         assert 1 <= np.count_nonzero(v) <= 18
     clipped = line_candidates(np.zeros((1, 3)), 4, 3, 0.1, 2.0, 3.0, rng)
     assert clipped.min() >= 0.0 and clipped.max() <= 1.0
+
+
+def test_a_lipschitz_constant_per_metric_limits_only_that_metrics_model():
+    """``lipschitz={"c0": 25}`` is the float 25 on the disc's one column; a mapping without it leaves the GP alone."""
+    a, _, _ = run_synthetic(0, 12, lipschitz=25.0)
+    b, _, _ = run_synthetic(0, 12, lipschitz={"c0": 25.0})
+    np.testing.assert_array_equal(a, b)
+    c, _, _ = run_synthetic(0, 12, lipschitz={"overshoot": 25.0})
+    d, _, _ = run_synthetic(0, 12, lipschitz=None)
+    np.testing.assert_array_equal(c, d)
+    assert not np.array_equal(a, d)
+
+
+@pytest.mark.parametrize("value, error, match", [
+    ({"overshoot": 0.0}, ValueError, r"The \"lipschitz\['overshoot'\]\" parameter of SafeBO"),
+    ({1: 2.0}, TypeError, r"The 'lipschitz' parameter of SafeBO must map metric names to floats"),
+    ({"overshoot": "big"}, TypeError, r"lipschitz\['overshoot'\]"),
+])
+def test_a_bad_lipschitz_mapping_names_the_entry(value, error, match):
+    with pytest.raises(error, match=match):
+        tuners.check_options("safe-bo", {"lipschitz": value})

@@ -32,6 +32,7 @@ assumption, and why a fitted-hyperparameter GP with a fixed beta keeps none in t
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,11 +69,13 @@ class _Options:
     max_step : float or None
         A candidate is certified only within this L-infinity distance (unit cube) of an observed
         safe point as well: the models' confidence is trusted near the data only. None: no limit.
-    lipschitz : float or None
-        An assumed Lipschitz constant ``L`` of every safety model's transformed metric in the
+    lipschitz : float, mapping or None
+        An assumed Lipschitz constant ``L`` of a safety model's transformed metric in the
         L-infinity unit-cube distance: a candidate is certified only if, for some observed safe
-        point ``p``, ``t(p) + L |x - p| <= bound`` in every safety model as well (Sui et al.
-        2015's Lipschitz safe set). None: the GP alone.
+        point ``p``, ``t(p) + L |x - p| <= bound`` in each such model as well (Sui et al. 2015's
+        Lipschitz safe set). A float applies to every safety metric; a mapping gives the constant
+        per metric (``{"overshoot": 250.0}``), the metrics it leaves out certified by their GP
+        alone. None: the GP alone.
     expand_every : int
         Every this many iterations the iteration is an expansion step (0: never).
     n_expanders : int
@@ -108,7 +111,7 @@ class _Options:
     delta: float = 0.1
     safe_seed: tuple[float, ...] | None = None
     max_step: float | None = 0.1
-    lipschitz: float | None = 250.0
+    lipschitz: float | Mapping[str, float] | None = 250.0
     expand_every: int = 3
     n_expanders: int = 32
     n_candidates: int = 256
@@ -140,7 +143,13 @@ class _Options:
             object.__setattr__(self, "safe_seed", check_vector(self.safe_seed, "safe_seed", o, None, low=0.0, high=1.0))
         if self.max_step is not None:
             check_real(self.max_step, "max_step", o, low=0.0, high=1.0, low_open=True)
-        if self.lipschitz is not None:
+        if isinstance(self.lipschitz, Mapping):
+            for k, v in self.lipschitz.items():
+                if not isinstance(k, str):
+                    raise TypeError(f"The 'lipschitz' parameter of {o} must map metric names to floats. Got key {k!r}.")
+                check_real(v, f"lipschitz[{k!r}]", o, low=0.0, low_open=True)
+            object.__setattr__(self, "lipschitz", {k: float(v) for k, v in self.lipschitz.items()})
+        elif self.lipschitz is not None:
             check_real(self.lipschitz, "lipschitz", o, low=0.0, low_open=True)
         check_int(self.expand_every, "expand_every", o, low=0)
         check_int(self.n_expanders, "n_expanders", o, low=1)
@@ -374,12 +383,20 @@ class SafeBO(BaseOptimizer):
             near |= np.abs(cand - p).max(axis=1) <= step
         return near
 
+    def _lipschitz_of(self, metric: str) -> float | None:
+        """The assumed Lipschitz constant of ``metric``'s model (None: none assumed)."""
+        lip = self.options.lipschitz
+        return lip.get(metric) if isinstance(lip, Mapping) else lip
+
     def _lipschitz_safe(self, cand: np.ndarray, safety: list) -> np.ndarray:
-        """Candidates an observed safe point certifies under the assumed Lipschitz constant."""
+        """Candidates an observed safe point certifies under the assumed Lipschitz constants.
+
+        ``safety``: (posterior, bound, constant) of each safety model that has a constant.
+        """
         rows = np.flatnonzero(self._safe_rows())
         if not safety:
             return np.ones(len(cand), bool)
-        margin = np.min([b - post.y[rows] for post, b in safety], axis=0) / self.options.lipschitz
+        margin = np.min([(b - post.y[rows]) / lip for post, b, lip in safety], axis=0)
         ok = np.zeros(len(cand), bool)
         for p, r in zip(self._x[rows], margin):
             ok |= np.abs(cand - p).max(axis=1) <= r
@@ -397,7 +414,9 @@ class SafeBO(BaseOptimizer):
         if self.options.max_step is not None:
             geo &= self._near_safe(cand, self.options.max_step)
         if self.options.lipschitz is not None:
-            geo[geo] = self._lipschitz_safe(cand[geo], safety)
+            lipschitz = [(post, mt.safety_bound, self._lipschitz_of(mt.columns[0].metric)) for mt, post in models
+                         if mt.safety_bound is not None and self._lipschitz_of(mt.columns[0].metric) is not None]
+            geo[geo] = self._lipschitz_safe(cand[geo], lipschitz)
         excluded, cand = cand[~geo], cand[geo]
         beta = self.beta
         margin = np.full(len(cand), -np.inf)  # the largest mu + beta sd - bound over the safety models
