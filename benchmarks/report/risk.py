@@ -4,8 +4,9 @@ The cost verdicts (:mod:`benchmarks.report.comparison`) ask which plan and optim
 these ask which fly fewer unsafe evaluations (outside the vehicle's safety envelope,
 docs/constraints.md section 3) on the way. The sample is a run's count of unsafe evaluations;
 seeds are independent runs, so the two-sided Wilcoxon-Mann-Whitney test of
-:func:`benchmarks.report.stats.rank_sum` applies (ties, frequent at 0, by its normal
-approximation with the tie correction).
+:func:`benchmarks.report.stats.rank_sum` applies, with its exact permutation p-value
+(``method="permutation"``): counts tie often (at 0 above all), and the normal approximation
+would call ten runs of 0 against one run of 1 significant (p 0.004; the permutation p is 1/11).
 
 * :func:`risk_comparisons`: per vehicle and optimiser, each staged plan against each square plan
   of the same kind (both with a specification or both without; both full-budget or neither), on
@@ -102,7 +103,7 @@ def risk_comparisons(runs: Sequence[Run]) -> list[RiskComparison]:
                         a = [_unsafe(r, count) for r in a_runs]
                         b = [_unsafe(r, count) for r in b_runs]
                         out.append(RiskComparison(vehicle=vehicle, optimizer=opt, staged_plan=sp, other_plan=sq,
-                                                  count=count, test=rank_sum(a, b)))
+                                                  count=count, test=rank_sum(a, b, method="permutation")))
     return out
 
 
@@ -161,7 +162,7 @@ def risk_leaders_table(runs: Sequence[Run]) -> Table:
                 continue
             lead = counts[ranked[0][2]]
             for i, (med, mean, o) in enumerate(ranked, 1):
-                t = rank_sum(lead, counts[o]) if i > 1 else None
+                t = rank_sum(lead, counts[o], method="permutation") if i > 1 else None
                 rows.append([vehicle, plan, i, o, len(counts[o]), med, mean,
                              Estimate(value=t.a_better, lo=t.a_better_ci[0], hi=t.a_better_ci[1]) if t else None,
                              t.p_value if t else None])

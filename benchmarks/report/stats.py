@@ -6,6 +6,7 @@ by default); every bootstrap is seeded, so a report is reproducible bit for bit.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -143,7 +144,8 @@ class RankSum:
     u : float
         Mann-Whitney U of ``a`` (the number of pairs with ``a > b``, ties counted half).
     p_value : float
-        Two-sided p (scipy's exact distribution for small untied samples, else normal).
+        Two-sided p (``method="auto"``: scipy's exact distribution for small untied samples, else
+        normal; ``"permutation"``: the exact permutation distribution given the ties).
     a_better : float
         Probability of superiority ``P(a < b) + P(a = b) / 2`` (Vargha-Delaney A of ``a``
         being better); 0.5 = no difference, 1 = every ``a`` below every ``b``.
@@ -175,6 +177,32 @@ def _a_better(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return 1.0 - u_a / (n_a * n_b)
 
 
+#: Above this many ways to split the pooled sample, the permutation p-value is a seeded Monte Carlo one.
+EXACT_SPLITS = 200_000
+
+
+def _permutation_p(x: np.ndarray, y: np.ndarray, seed: int) -> float:
+    """Two-sided p of U under the permutation distribution given the pooled values (ties included).
+
+    The p is the share of splits of the pooled sample into groups of the sizes of ``x`` and ``y``
+    whose U (on the pooled mid-ranks) is at least as far from its mean ``n_x n_y / 2`` as the
+    observed one: exact over every split while there are at most :data:`EXACT_SPLITS` (10 against
+    10: 184,756), else over 100,000 seeded random splits.
+    """
+    pooled = np.concatenate([x, y])
+    n, k = pooled.size, x.size
+    ranks = _st.rankdata(pooled)
+    centre = k * (n - k) / 2.0
+    observed = abs(ranks[:k].sum() - k * (k + 1) / 2.0 - centre)
+    if math.comb(n, k) <= EXACT_SPLITS:
+        idx = np.fromiter(itertools.chain.from_iterable(itertools.combinations(range(n), k)), dtype=np.intp)
+        idx = idx.reshape(-1, k)
+    else:
+        idx = np.argsort(np.random.default_rng(seed).random((100_000, n)), axis=1)[:, :k]
+    u = ranks[idx].sum(axis=1) - k * (k + 1) / 2.0
+    return float(np.mean(np.abs(u - centre) >= observed - 1e-9))
+
+
 def rank_sum(
     a: Sequence[float],
     b: Sequence[float],
@@ -182,12 +210,22 @@ def rank_sum(
     confidence: float = 0.95,
     n_boot: int = N_BOOT,
     seed: int = 0,
+    method: str = "auto",
 ) -> RankSum:
-    """Wilcoxon-Mann-Whitney test of ``a`` against ``b`` with its effect size and bootstrap intervals."""
+    """Wilcoxon-Mann-Whitney test of ``a`` against ``b`` with its effect size and bootstrap intervals.
+
+    ``method``: ``"auto"`` is scipy's ``mannwhitneyu`` (exact for small untied samples, else the
+    normal approximation with the tie correction); ``"permutation"`` is the exact permutation
+    distribution of U given the pooled values, the right test for counts with many ties (the
+    normal approximation calls 0, 0, ..., 0 against a single 1 significant).
+    """
     x, y = np.asarray(a, float), np.asarray(b, float)
     if x.size < 1 or y.size < 1:
         raise ValueError(f"rank_sum needs at least one value in each sample. Got {x.size} and {y.size} instead.")
+    if method not in ("auto", "permutation"):
+        raise ValueError(f"The 'method' parameter of rank_sum must be 'auto' or 'permutation'. Got {method!r} instead.")
     res = _st.mannwhitneyu(x, y, alternative="two-sided")
+    p_value = float(res.pvalue) if method == "auto" else _permutation_p(x, y, seed)
     rng = np.random.default_rng(seed)
     xa = x[rng.integers(0, x.size, size=(n_boot, x.size))]
     ya = y[rng.integers(0, y.size, size=(n_boot, y.size))]
@@ -200,7 +238,7 @@ def rank_sum(
         median_a=float(np.median(x)),
         median_b=float(np.median(y)),
         u=float(res.statistic),
-        p_value=float(res.pvalue),
+        p_value=p_value,
         a_better=float(_a_better(x, y)),
         a_better_ci=(float(ab[0]), float(ab[1])),
         shift=float(np.median(x) - np.median(y)),

@@ -1,6 +1,7 @@
 """The tests on unsafe evaluations per run (benchmarks.report.risk): staged against simultaneous, optimiser against optimiser.
 
-Reference: scipy's Mann-Whitney U on the counts written out per run here.
+Reference: the permutation p-value by brute force over every split of the counts written out per
+run here, with U counted pair by pair (ties half).
 """
 
 from __future__ import annotations
@@ -8,11 +9,34 @@ from __future__ import annotations
 import math
 
 import pytest
-from scipy.stats import mannwhitneyu
+import itertools
 
 from benchmarks.report.risk import WHOLE, risk_comparisons, risk_leaders_table, risk_verdict_table
 from benchmarks.report.runs import load_runs
 from tests.benchmarks.test_report_safety import _evaluations, _record, _strip_envelopes
+
+def permutation_p(a, b):
+    """Two-sided: the share of splits of a + b whose U is as far from n_a n_b / 2 as the observed one."""
+    def u(xs, ys):
+        return sum(1.0 if x > y else 0.5 if x == y else 0.0 for x in xs for y in ys)
+
+    pooled, k = list(a) + list(b), len(a)
+    obs = abs(u(a, b) - k * len(b) / 2)
+    far = total = 0
+    for idx in itertools.combinations(range(len(pooled)), k):
+        xs = [pooled[i] for i in idx]
+        ys = [pooled[i] for i in range(len(pooled)) if i not in idx]
+        far += abs(u(xs, ys) - k * len(b) / 2) >= obs - 1e-9
+        total += 1
+    return far / total
+
+
+def test_ten_zeros_against_one_is_not_significant():
+    from benchmarks.report.stats import rank_sum
+
+    assert rank_sum([0] * 10, [1], method="permutation").p_value == pytest.approx(1 / 11, rel=1e-12)
+    assert permutation_p([0] * 10, [1]) == pytest.approx(1 / 11, rel=1e-12)
+
 
 SQUARE = {"env_id": "UUVSquare", "loops": ("x", "y", "z", "roll", "pitch", "yaw")}
 
@@ -45,7 +69,7 @@ def test_staging_against_the_square_is_scipys_rank_sum_of_the_runs_unsafe_counts
     first6 = [sum(i < 6 for i in u) for u in SQUARE_UNSAFE]
     for basis, other in ((WHOLE, whole), ("equal counts (first 6 evaluations)", first6)):
         t = by_basis[basis].test
-        assert t.p_value == pytest.approx(mannwhitneyu(staged, other, alternative="two-sided").pvalue, rel=1e-12)
+        assert t.p_value == pytest.approx(permutation_p(staged, other), rel=1e-12)
         assert (t.median_a, t.median_b) == (0.0, float(sorted(other)[2]))
     # the whole campaign: every staged run below every square run; within the first 6, alike
     assert by_basis[WHOLE].side == "staged" and by_basis[WHOLE].test.a_better == 1.0
@@ -91,7 +115,7 @@ def test_leaders_rank_by_median_unsafe_count_and_test_each_against_the_fewest():
                                                                          (3, "random", 5.0)]
     assert rows[0]["p_value"] is None
     for r, counts in zip(rows[1:], ([2] * 4, [5] * 4)):
-        assert r["p_value"] == pytest.approx(mannwhitneyu([0] * 4, counts, alternative="two-sided").pvalue, rel=1e-12)
+        assert r["p_value"] == pytest.approx(permutation_p([0] * 4, counts), rel=1e-12)
         assert r["leader_fewer"].value == 1.0
     assert all(math.isfinite(r["mean"]) for r in rows)
 
@@ -113,7 +137,7 @@ def test_the_report_shows_the_risk_verdict_and_writes_its_tables(tmp_path, no_de
     staged = [len(u) for u in STAGED_UNSAFE]
     whole = [len(u) for u in SQUARE_UNSAFE]
     row = next(r for r in rows if r["basis"] == WHOLE)
-    assert float(row["p-value"]) == pytest.approx(mannwhitneyu(staged, whole, alternative="two-sided").pvalue, rel=1e-12)
+    assert float(row["p-value"]) == pytest.approx(permutation_p(staged, whole), rel=1e-12)
     with open(tmp_path / "unsafe_verdict.csv", newline="") as f:
         verdict = {r["basis"]: r for r in csv.DictReader(f)}
     assert verdict[WHOLE]["staged fewer unsafe"].startswith("random")

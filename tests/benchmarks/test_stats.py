@@ -108,3 +108,17 @@ def test_best_so_far_at_holds_the_last_value_and_respects_the_budget():
     assert best_so_far_at(curve, 4, 10) == 2.0
     assert best_so_far_at(curve, 8, 10) == 2.0  # stopped at 4 (threshold): held
     assert math.isnan(best_so_far_at(curve, 11, 10))  # beyond the budget: no value
+
+
+def test_the_permutation_p_of_untied_samples_is_scipys_exact_one():
+    from scipy.stats import mannwhitneyu
+
+    from benchmarks.report.stats import rank_sum
+
+    rng = np.random.default_rng(3)
+    for n_a, n_b in ((4, 6), (7, 7), (10, 10)):
+        a, b = rng.normal(size=n_a), rng.normal(0.8, size=n_b)
+        exact = mannwhitneyu(a, b, alternative="two-sided", method="exact").pvalue
+        assert rank_sum(a, b, method="permutation").p_value == pytest.approx(exact, rel=1e-9)
+    with pytest.raises(ValueError, match="'method' parameter of rank_sum must be 'auto' or 'permutation'"):
+        rank_sum([1.0], [2.0], method="exact")
