@@ -6,14 +6,15 @@ run here, with U counted pair by pair (ties half).
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import pytest
-import itertools
 
 from benchmarks.report.risk import WHOLE, risk_comparisons, risk_leaders_table, risk_verdict_table
 from benchmarks.report.runs import load_runs
 from tests.benchmarks.test_report_safety import _evaluations, _record, _strip_envelopes
+
 
 def permutation_p(a, b):
     """Two-sided: the share of splits of a + b whose U is as far from n_a n_b / 2 as the observed one."""
