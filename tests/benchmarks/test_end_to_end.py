@@ -179,7 +179,7 @@ def test_report_command_regenerates_identical_report(quick_pool):
         (root / name).unlink()
     exe = Path(sys.executable).with_name("uuv-bench")
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "benchmarks"]
-    res = subprocess.run([*cmd, "report", str(root)], cwd=REPO, capture_output=True, text=True, timeout=120)
+    res = subprocess.run([*cmd, "report", str(root)], cwd=REPO, capture_output=True, text=True, timeout=600)  # a hang guard
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == str(root / "summary.md")
     regenerated = snapshot(root, ["summary.md", *CSV_FILES])

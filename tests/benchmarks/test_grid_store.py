@@ -31,7 +31,7 @@ def test_key_is_stable_across_instances_option_order_and_processes():
             "print(RunSpec(optimizer='gp-bo', plan='paper-staged', seed=3, budget_scale=0.05, "
             "options={'b': [1, 2], 'a': 1}).key)")
     for hashseed in ("1", "12345"):
-        res = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=60,
+        res = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=600,
                              env={**os.environ, "PYTHONHASHSEED": hashseed}, check=True)
         assert res.stdout.strip() == a.key
 

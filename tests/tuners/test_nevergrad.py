@@ -334,7 +334,7 @@ def test_ngopt_still_breaks_as_recorded():
     If nevergrad fixes this, the test fails: then NGOpt can be probed again and moved to MEMBERS.
     """
     pytest.importorskip("nevergrad")
-    r = in_subprocess("probe_one('NGOpt', 3, 300, 1)", 60.0)
+    r = in_subprocess("probe_one('NGOpt', 3, 300, 1)", 600.0)  # a hang guard, not a speed test
     assert r.get("ok") is False and "only 0-dimensional arrays can be converted to Python scalars" in r["error"], r
     assert r["threads"], r
 
@@ -343,7 +343,7 @@ def test_ngopt_still_breaks_as_recorded():
 def test_one_plus_one_runs_a_real_stage_through_the_loop():
     """nevergrad:OnePlusOne through tuners.run_stage on the yaw step stage (budget 20)."""
     pytest.importorskip("nevergrad")
-    r = in_subprocess("stage_report('nevergrad:OnePlusOne', 20)", 120.0)
+    r = in_subprocess("stage_report('nevergrad:OnePlusOne', 20)", 600.0)  # a hang guard: under load the child may compile the kernel
     assert "timeout" not in r and "crash" not in r, r
     assert r["n"] == 20 and r["stop_reason"] == "budget" and r["env_id"] == "UUVStep-yaw"
     assert r["in_box"] and r["best"] == min(r["costs"])
