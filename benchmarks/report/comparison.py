@@ -127,17 +127,23 @@ class Comparison:
         return "staged" if t.median_a < t.median_b else "other"
 
 
-def _staged_plans(runs: list[Run]) -> tuple[str | None, str | None]:
-    """The staged plan of one vehicle's runs (``<prefix>-staged``) and its full-budget runs' plan, if present."""
+def _has_spec(runs: list[Run], plan: str) -> bool:
+    """True if a stage of ``plan``'s runs has a specification (the ``-spec`` plans)."""
+    return any(st.specification for r in runs if r.plan == plan for st in r.stages)
+
+
+def _staged_plans(runs: list[Run]) -> list[tuple[str | None, str | None]]:
+    """The staged plans of one vehicle's runs (``<prefix>-staged``, ``<prefix>-staged-spec``), each with its full-budget plan.
+
+    Each item: (the plan as run, or None; its full-budget runs' plan, or None).
+    """
     from tuners.plans.model import FULL_BUDGET_SUFFIX
 
     names = {r.plan for r in runs}
     bases = {n.removesuffix(FULL_BUDGET_SUFFIX) for n in names}
-    staged = sorted(p for p in bases if p.endswith("-staged") or "-staged [" in p)
-    if not staged:
-        return None, None
-    own = staged[0]
-    return (own if own in names else None), (own + FULL_BUDGET_SUFFIX if own + FULL_BUDGET_SUFFIX in names else None)
+    staged = sorted(p for p in bases if p.split(" [", 1)[0].endswith(("-staged", "-staged-spec")))
+    return [((p if p in names else None), (p + FULL_BUDGET_SUFFIX if p + FULL_BUDGET_SUFFIX in names else None))
+            for p in staged]
 
 
 def _whole_budget(runs: list[Run]) -> int:
@@ -146,27 +152,34 @@ def _whole_budget(runs: list[Run]) -> int:
 
 
 def _pairs(runs: list[Run]):
-    """Per vehicle, optimiser and square plan: (staged runs, other runs, basis, count) to compare."""
-    from tuners.plans.model import FULL_BUDGET_SUFFIX
-
+    """Per vehicle, staged plan, optimiser and square plan of the staged plan's kind (with or without a
+    specification): (staged runs, other runs, basis, count) to compare."""
     for vehicle in vehicles_of(runs):
         of_vehicle = [r for r in runs if r.vehicle == vehicle]
-        own, full = _staged_plans(of_vehicle)
-        squares = _square_plans(of_vehicle)
-        for opt in optimizers_of(of_vehicle):
-            mine = [r for r in of_vehicle if r.optimizer == opt]
-            staged = [r for r in mine if r.plan == own and r.tuned is not None]
-            staged_full = [r for r in mine if r.plan == full and r.tuned is not None]
-            for sq in squares:
-                other = [r for r in mine if r.plan == sq]
-                as_full = sq.endswith(FULL_BUDGET_SUFFIX) or (
-                    _runs_to_budget(other, sq) and sq + FULL_BUDGET_SUFFIX not in squares)
-                if staged_full and other and as_full:
-                    yield vehicle, opt, staged_full, other, EQUAL_COUNTS, _whole_budget(staged_full)
-                if not sq.endswith(FULL_BUDGET_SUFFIX):
-                    other = [r for r in other if r.tuned is not None]
-                    if staged and other:
-                        yield vehicle, opt, staged, other, OWN_BUDGETS, None
+        for own, full in _staged_plans(of_vehicle):
+            spec = _has_spec(of_vehicle, own or full)
+            squares = [sq for sq in _square_plans(of_vehicle) if _has_spec(of_vehicle, sq) == spec]
+            yield from _plan_pairs(vehicle, of_vehicle, own, full, squares)
+
+
+def _plan_pairs(vehicle: str, of_vehicle: list[Run], own: str | None, full: str | None, squares: list[str]):
+    """:func:`_pairs` of one staged plan (and its full-budget runs) against the square plans of its kind."""
+    from tuners.plans.model import FULL_BUDGET_SUFFIX
+
+    for opt in optimizers_of(of_vehicle):
+        mine = [r for r in of_vehicle if r.optimizer == opt]
+        staged = [r for r in mine if r.plan == own and r.tuned is not None]
+        staged_full = [r for r in mine if r.plan == full and r.tuned is not None]
+        for sq in squares:
+            other = [r for r in mine if r.plan == sq]
+            as_full = sq.endswith(FULL_BUDGET_SUFFIX) or (
+                _runs_to_budget(other, sq) and sq + FULL_BUDGET_SUFFIX not in squares)
+            if staged_full and other and as_full:
+                yield vehicle, opt, staged_full, other, EQUAL_COUNTS, _whole_budget(staged_full)
+            if not sq.endswith(FULL_BUDGET_SUFFIX):
+                other = [r for r in other if r.tuned is not None]
+                if staged and other:
+                    yield vehicle, opt, staged, other, OWN_BUDGETS, None
 
 
 def equal_count_flights(runs: list[Run]) -> list[Flight]:

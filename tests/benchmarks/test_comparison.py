@@ -202,3 +202,24 @@ def test_a_vehicle_of_another_content_is_never_flown_as_the_shipped_one(tmp_path
     assert run.vehicle_content == ("vita1", "0123456789ab")
     flights, _ = complete_flights(tmp_path, [C._reflight(run, 2)])
     assert C._closing_at_count([run], 2, flights) == ([], 1)
+
+
+def test_a_staged_plan_with_a_specification_is_compared_with_the_square_plans_that_have_one():
+    """paper-staged-spec against paper-simultaneous-spec-progress, paper-staged against paper-simultaneous; never across."""
+    def with_spec(rec, plan):
+        rec = json.loads(json.dumps(rec))
+        rec["key"] += "-spec"
+        rec["result"]["plan"] = plan
+        for st in rec["result"]["stages"]:
+            st["specification"] = ["overshoot <= 10"] if st["env_id"] != "UUVSquare" else ["completion >= 1"]
+        return rec
+
+    recs = records()
+    recs += [with_spec(r, "paper-staged-spec" if r["result"]["plan"] == STAGED else "paper-simultaneous-spec-progress")
+             for r in records()]
+    comps = C.comparisons(load_runs(recs), NO_FLIGHTS)
+    pairs = {(c.optimizer, c.staged_plan, c.other_plan) for c in comps}
+    assert pairs == {(o, STAGED, SIMULT) for o in ("cmaes", "random")} | {
+        (o, "paper-staged-spec", "paper-simultaneous-spec-progress") for o in ("cmaes", "random")}
+    by = {(c.optimizer, c.staged_plan): c.test for c in comps}
+    assert by[("cmaes", STAGED)] == by[("cmaes", "paper-staged-spec")]  # the same numbers, the same test
