@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -22,7 +23,7 @@ from benchmarks.report.tables import median_estimate
 from uuv_envs.gains import DOFS
 
 __all__ = ["Comparison", "comparisons", "comparison_table", "equal_count_flights", "Verdict", "verdict", "verdict_table",
-           "leaders_table", "square_table", "OWN_BUDGETS", "EQUAL_COUNTS", "ALPHA"]
+           "leaders_table", "square_table", "rank_sum_cells", "OWN_BUDGETS", "EQUAL_COUNTS", "ALPHA"]
 
 #: The two comparison bases.
 OWN_BUDGETS, EQUAL_COUNTS = "own budgets", "equal counts"
@@ -239,15 +240,17 @@ _COMPARISON = (
 )
 
 
+def rank_sum_cells(t: RankSum) -> list[Any]:
+    """The cells of a staged-against-other row from its test: sizes, medians, shift and P(staged better)."""
+    return [t.n_a, t.n_b, t.median_a, t.median_b, Estimate(value=t.shift, lo=t.shift_ci[0], hi=t.shift_ci[1]),
+            Estimate(value=t.a_better, lo=t.a_better_ci[0], hi=t.a_better_ci[1])]
+
+
 def comparison_table(comps: Sequence[Comparison]) -> Table:
     """The comparisons as a table, one row each."""
-    rows = []
-    for c in comps:
-        t = c.test
-        rows.append([c.vehicle, c.optimizer, c.staged_plan, c.other_plan, c.basis_label, t.n_a, t.n_b, t.median_a,
-                     t.median_b, Estimate(value=t.shift, lo=t.shift_ci[0], hi=t.shift_ci[1]),
-                     Estimate(value=t.a_better, lo=t.a_better_ci[0], hi=t.a_better_ci[1]), t.u, t.p_value,
-                     Pair(a=c.evaluations[0], b=c.evaluations[1]), Pair(a=c.wall_s[0], b=c.wall_s[1])])
+    rows = [[c.vehicle, c.optimizer, c.staged_plan, c.other_plan, c.basis_label, *rank_sum_cells(c.test), c.test.u,
+             c.test.p_value, Pair(a=c.evaluations[0], b=c.evaluations[1]), Pair(a=c.wall_s[0], b=c.wall_s[1])]
+            for c in comps]
     return Table(_COMPARISON, rows)
 
 

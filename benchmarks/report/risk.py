@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from benchmarks.report.cells import Column, Estimate, Table
-from benchmarks.report.comparison import ALPHA
+from benchmarks.report.comparison import ALPHA, rank_sum_cells
 from benchmarks.report.runs import Run, optimizers_of, plans_of, vehicles_of
 from benchmarks.report.safety import family_of
 from benchmarks.report.stats import RankSum, rank_sum
@@ -119,12 +119,8 @@ _COMPARISON = (
 
 def risk_comparison_table(comps: Sequence[RiskComparison]) -> Table:
     """The comparisons as a table, one row each."""
-    rows = []
-    for c in comps:
-        t = c.test
-        rows.append([c.vehicle, c.optimizer, c.staged_plan, c.other_plan, c.basis_label, t.n_a, t.n_b, t.median_a,
-                     t.median_b, Estimate(value=t.shift, lo=t.shift_ci[0], hi=t.shift_ci[1]),
-                     Estimate(value=t.a_better, lo=t.a_better_ci[0], hi=t.a_better_ci[1]), t.p_value])
+    rows = [[c.vehicle, c.optimizer, c.staged_plan, c.other_plan, c.basis_label, *rank_sum_cells(c.test),
+             c.test.p_value] for c in comps]
     return Table(_COMPARISON, rows)
 
 
