@@ -100,9 +100,23 @@ def _yaw(n: int, **kwargs):
 
 
 def test_no_specification_asks_the_recorded_points():
+    """The 8 design points bit for bit; the 4 GP iterations on OpenBLAS's Haswell kernels only.
+
+    The GP's choices depend on the BLAS kernel's rounding (README, Reproducibility), so on other
+    kernels the iterations are left to the next test, which compares with the path disabled in
+    the same process.
+    """
     r = run_stage(_yaw(12), "bo", seed=0)
     got = np.array([e.gains for e in r.evaluations])
-    np.testing.assert_allclose(got, RECORDED_YAW_SEED0, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(got[:8], RECORDED_YAW_SEED0[:8], rtol=0, atol=1e-9)
+    if _blas_kernels() == {"Haswell"}:
+        np.testing.assert_allclose(got[8:], RECORDED_YAW_SEED0[8:], rtol=0, atol=1e-9)
+
+
+def _blas_kernels() -> set:
+    from tuners.provenance import blas_info
+
+    return {p["architecture"] for p in blas_info() if p["user_api"] == "blas"}
 
 
 class _Plain(BO):
