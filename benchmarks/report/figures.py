@@ -23,7 +23,7 @@ from matplotlib.ticker import NullFormatter, ScalarFormatter
 from benchmarks.report.profiles import data_profile, performance_profile
 from benchmarks.report.runs import Run, StageRun, optimizers_of, stage_order, stage_problems
 
-__all__ = ["curves_figure", "ecdf_figure", "winrate_figure", "profiles_figure"]
+__all__ = ["curves_figure", "ecdf_figure", "winrate_figure", "profiles_figure", "literal"]
 
 
 #: Optimisers a figure shows with the colour cycle and an in-panel legend.
@@ -44,6 +44,11 @@ def _styles(names: Sequence[str]) -> dict[str, dict[str, str]]:
         return {n: {} for n in names}
     return {n: {"color": _COLOURS[i % len(_COLOURS)], "ls": _LINESTYLES[(i // len(_COLOURS)) % len(_LINESTYLES)]}
             for i, n in enumerate(names)}
+
+
+def literal(name: str) -> str:
+    """A name as literal figure text: a ``$`` would start matplotlib's mathtext (names are data)."""
+    return str(name).replace("$", r"\$")
 
 
 def _legend(fig: Figure, axes: list, n: int) -> None:
@@ -118,7 +123,7 @@ def curves_figure(runs: list[Run], plan: str, *, x: str = "evaluations") -> Figu
                 xs = np.arange(1, length + 1)
             else:
                 xs = np.median(np.array([np.concatenate([st.time, np.full(length - st.n, st.time[-1])]) for st in sts]), 0)
-            (line,) = ax.plot(xs, med, label=o, **styles[o])
+            (line,) = ax.plot(xs, med, label=literal(o), **styles[o])
             ax.fill_between(xs, lo, hi, color=line.get_color(), alpha=0.2, lw=0)
         if first.threshold is not None:
             ax.axhline(first.threshold, color="k", ls="--", lw=0.8)
@@ -127,10 +132,10 @@ def curves_figure(runs: list[Run], plan: str, *, x: str = "evaluations") -> Figu
         if not first.log_scale:
             ax.set_yscale("log")
         ax.set_ylabel("best ln eTxIAE" if first.log_scale else "best IAE")
-        ax.set_title(stage)
+        ax.set_title(literal(stage))
         ax.grid(alpha=0.3)
         _plain_log_ticks(ax)
-    _title(fig, f"{plan}: best so far (median, IQR over seeds) against {x}")
+    _title(fig, f"{literal(plan)}: best so far (median, IQR over seeds) against {x}")
     _legend(fig, axes, len(opts))
     return fig
 
@@ -154,15 +159,15 @@ def ecdf_figure(runs: list[Run], plan: str) -> Figure | None:
                 continue
             k = np.arange(1, max(st.budget for st in sts) + 1)
             hits = np.array([st.evals_to_target or np.inf for st in sts])
-            ax.step(k, (hits[None, :] <= k[:, None]).mean(1), where="post", label=o, **styles[o])
+            ax.step(k, (hits[None, :] <= k[:, None]).mean(1), where="post", label=literal(o), **styles[o])
         ax.set_xscale("log")
         ax.set_ylim(-0.02, 1.02)
         ax.set_xlabel("evaluations")
         ax.set_ylabel("share of runs at threshold")
-        ax.set_title(stage)
+        ax.set_title(literal(stage))
         ax.grid(alpha=0.3)
         _plain_log_ticks(ax)
-    _title(fig, f"{plan}: evaluations to reach the paper's thresholds (ECDF over seeds)")
+    _title(fig, f"{literal(plan)}: evaluations to reach the paper's thresholds (ECDF over seeds)")
     _legend(fig, axes, len(opts))
     return fig
 
@@ -181,8 +186,9 @@ def winrate_figure(opts: list[str], rate: np.ndarray) -> Figure:
     ax = fig.add_subplot(1, 1, 1)
     im = ax.imshow(rate, vmin=0, vmax=1, cmap="RdBu")
     size = 9 if few else 7
-    ax.set_xticks(range(n), opts, rotation=30 if few else 90, ha="right" if few else "center", fontsize=size)
-    ax.set_yticks(range(n), opts, fontsize=size)
+    labels = [literal(o) for o in opts]
+    ax.set_xticks(range(n), labels, rotation=30 if few else 90, ha="right" if few else "center", fontsize=size)
+    ax.set_yticks(range(n), labels, fontsize=size)
     if few:
         for i in range(n):
             for j in range(n):
@@ -213,7 +219,7 @@ def profiles_figure(times: dict[float, np.ndarray], dims: Sequence[int], solvers
         axes.append(ax)
         d = data_profile(t, dims, alphas)
         for j, s in enumerate(solvers):
-            ax.step(alphas, d[:, j], where="post", label=s, **styles[s])
+            ax.step(alphas, d[:, j], where="post", label=literal(s), **styles[s])
         ax.set_xscale("log")
         ax.set_ylim(-0.02, 1.02)
         ax.set_xlabel("evaluations / (d + 1)")
@@ -227,7 +233,7 @@ def profiles_figure(times: dict[float, np.ndarray], dims: Sequence[int], solvers
         ratios = np.geomspace(1.0, max(2.0, rmax * 1.05), 200)
         rho = performance_profile(t, ratios)
         for j, s in enumerate(solvers):
-            ax.step(ratios, rho[:, j], where="post", label=s, **styles[s])
+            ax.step(ratios, rho[:, j], where="post", label=literal(s), **styles[s])
         ax.set_xscale("log", base=2)
         ax.set_ylim(-0.02, 1.02)
         ax.set_xlabel("evaluations / fastest solver's")

@@ -31,7 +31,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from benchmarks.report.cells import Bounds, Censored, Column, Rate, Table
-from benchmarks.report.figures import _grid, _legend, _styles, _title
+from benchmarks.report.figures import _grid, _legend, _styles, _title, literal
 from benchmarks.report.runs import Run, StageRun, optimizers_of, plans_of, stage_order
 from benchmarks.report.stats import censored_median, censored_median_interval
 
@@ -163,11 +163,6 @@ def _median_curve(curves: list[np.ndarray]) -> np.ndarray:
     return np.median(m, axis=0)
 
 
-def _label(name: str) -> str:
-    """A name as literal legend text (a ``$`` would start matplotlib's mathtext)."""
-    return name.replace("$", r"\$")
-
-
 def unsafe_figure(runs: Sequence[Run]) -> Figure | None:
     """Unsafe evaluations so far against evaluations, median over the judged seeds per optimiser, a panel per plan."""
     plans = [p for p in plans_of(runs) if any(r.plan == p and r.judged and r.n for r in runs)]
@@ -184,10 +179,10 @@ def unsafe_figure(runs: Sequence[Run]) -> Figure | None:
             curves = [_run_curve(r) for r in runs if r.plan == plan and r.optimizer == o and r.judged and r.n]
             if curves:
                 med = _median_curve(curves)
-                ax.plot(np.arange(1, len(med) + 1), med, label=_label(o), **styles[o])
+                ax.plot(np.arange(1, len(med) + 1), med, label=literal(o), **styles[o])
         ax.set_xlabel("evaluations (stages one after another)")
         ax.set_ylabel("unsafe evaluations so far")
-        ax.set_title(_label(plan))
+        ax.set_title(literal(plan))
         ax.grid(alpha=0.3)
     _title(fig, "Unsafe evaluations so far (outside the safety envelope; median over seeds)")
     _legend(fig, axes, len(opts))

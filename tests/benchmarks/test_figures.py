@@ -79,3 +79,24 @@ def test_a_few_optimisers_keep_the_colour_cycle_and_the_legend_in_the_first_pane
 def test_the_title_of_a_one_panel_figure_fits_in_it():
     fig = F.curves_figure(load_runs(records()), "paper-simultaneous", x="wall time")
     assert len(fig.axes) == 1 and _inside(fig, fig._suptitle)
+
+
+def test_a_name_with_a_dollar_sign_is_drawn_as_written():
+    """Names are data: a pair of '$' in an optimiser name would start matplotlib's mathtext and fail the save."""
+    import io
+
+    from tests.benchmarks.handmade import make_record
+
+    name = "my$\\frac$opt"  # paired dollars: mathtext, and \frac without arguments does not parse
+    recs = [make_record(STAGED, o, s, [3.0 + s, 2.5, 2.0], (60.0, True, 50.0)) for o in (name, "random") for s in range(2)]
+    runs = load_runs(recs)
+    figures = [F.curves_figure(runs, STAGED), F.ecdf_figure(runs, STAGED)]
+    opts, rate = T.winrate(runs)
+    figures.append(F.winrate_figure(opts, rate))
+    problems, solvers, _ = T.profile_problems(runs)
+    _, _, times = T.profile_tables(runs)
+    figures.append(F.profiles_figure(times, [p.dim for p in problems], solvers))
+    for fig in figures:
+        fig.savefig(io.BytesIO(), format="png")
+        texts = [t.get_text() for t in fig.findobj(lambda a: hasattr(a, "get_text"))]
+        assert any(name in t.replace("\\$", "$") for t in texts)
