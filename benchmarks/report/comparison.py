@@ -17,7 +17,7 @@ import numpy as np
 
 from benchmarks.report.cells import Column, Estimate, Pair, Rate, Table
 from benchmarks.report.flights import Flight, Flights, flight_for
-from benchmarks.report.runs import Run, optimizers_of, plans_of, vehicles_of
+from benchmarks.report.runs import Run, has_specification, optimizers_of, plans_of, vehicles_of
 from benchmarks.report.stats import RankSum, censored_median, censored_median_interval, rank_sum
 from benchmarks.report.tables import median_estimate
 from uuv_envs.gains import DOFS
@@ -128,11 +128,6 @@ class Comparison:
         return "staged" if t.median_a < t.median_b else "other"
 
 
-def _has_spec(runs: list[Run], plan: str) -> bool:
-    """True if a stage of ``plan``'s runs has a specification (the ``-spec`` plans)."""
-    return any(st.specification for r in runs if r.plan == plan for st in r.stages)
-
-
 def _staged_plans(runs: list[Run]) -> list[tuple[str | None, str | None]]:
     """The staged plans of one vehicle's runs (``<prefix>-staged``, ``<prefix>-staged-spec``), each with its full-budget plan.
 
@@ -158,8 +153,8 @@ def _pairs(runs: list[Run]):
     for vehicle in vehicles_of(runs):
         of_vehicle = [r for r in runs if r.vehicle == vehicle]
         for own, full in _staged_plans(of_vehicle):
-            spec = _has_spec(of_vehicle, own or full)
-            squares = [sq for sq in _square_plans(of_vehicle) if _has_spec(of_vehicle, sq) == spec]
+            spec = has_specification(of_vehicle, own or full)
+            squares = [sq for sq in _square_plans(of_vehicle) if has_specification(of_vehicle, sq) == spec]
             yield from _plan_pairs(vehicle, of_vehicle, own, full, squares)
 
 

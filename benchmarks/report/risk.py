@@ -30,7 +30,7 @@ import numpy as np
 
 from benchmarks.report.cells import Column, Estimate, Table
 from benchmarks.report.comparison import ALPHA, rank_sum_cells
-from benchmarks.report.runs import Run, optimizers_of, plans_of, vehicles_of
+from benchmarks.report.runs import Run, has_specification, optimizers_of, plans_of, vehicles_of
 from benchmarks.report.safety import family_of
 from benchmarks.report.stats import RankSum, rank_sum
 
@@ -78,8 +78,7 @@ def _kind(runs: Sequence[Run], plan: str) -> tuple[bool, bool]:
     """(has a specification, is a full-budget plan) of ``plan``."""
     from tuners.plans.model import FULL_BUDGET_SUFFIX
 
-    spec = any(st.specification for r in runs if r.plan == plan for st in r.stages)
-    return spec, plan.endswith(FULL_BUDGET_SUFFIX)
+    return has_specification(runs, plan), plan.endswith(FULL_BUDGET_SUFFIX)
 
 
 def risk_comparisons(runs: Sequence[Run]) -> list[RiskComparison]:

@@ -32,6 +32,7 @@ __all__ = [
     "optimizers_of",
     "stage_problems",
     "stage_order",
+    "has_specification",
     "PLAN_LABEL",
 ]
 
@@ -390,6 +391,11 @@ def optimizers_of(runs: Iterable[Run]) -> list[str]:
     """Optimisers present, in the default grid's order, then by name."""
     order = list(DEFAULT_OPTIMIZERS)
     return sorted({r.optimizer for r in runs}, key=lambda o: (order.index(o) if o in order else len(order), o))
+
+
+def has_specification(runs: Iterable[Run], plan: str | None = None) -> bool:
+    """True if a stage of the runs (of ``plan``, when given) has a specification (the ``-spec`` plans)."""
+    return any(st.specification for r in runs if plan is None or r.plan == plan for st in r.stages)
 
 
 def stage_order(runs: Iterable[Run], plan: str) -> list[str]:

@@ -32,7 +32,7 @@ from matplotlib.figure import Figure
 
 from benchmarks.report.cells import Bounds, Censored, Column, Rate, Table
 from benchmarks.report.figures import _grid, _legend, _styles, _title, literal
-from benchmarks.report.runs import Run, StageRun, optimizers_of, plans_of, stage_order
+from benchmarks.report.runs import Run, StageRun, has_specification, optimizers_of, plans_of, stage_order
 from benchmarks.report.stats import censored_median, censored_median_interval
 
 __all__ = ["FAMILIES", "family_of", "safety_table", "specification_table", "family_rows", "unsafe_figure"]
@@ -45,10 +45,6 @@ def family_of(runs: Sequence[Run], plan: str) -> str:
     """``"simultaneous"`` for a plan of square stages only, else ``"staged"``."""
     envs = {st.env_id for r in runs if r.plan == plan for st in r.stages}
     return "simultaneous" if envs == {"UUVSquare"} else "staged"
-
-
-def _has_spec(sel: Sequence[Run]) -> bool:
-    return any(st.specification for r in sel for st in r.stages)
 
 
 def _meets(r: Run, family: str) -> bool | None:
@@ -74,7 +70,7 @@ def _safety_row(family: str, plan: str, opt: str, sel: Sequence[Run]) -> list[An
     unsafe = [int(r.n_unsafe) for r in judged]  # type: ignore[arg-type]
     n_evals = sum(r.n for r in judged)
     thresholds = meets = None
-    if _has_spec(sel):
+    if has_specification(sel):
         stages = [st for r in sel for st in r.stages if st.threshold is not None]
         thresholds = Rate(k=sum(st.reached for st in stages), n=len(stages)) if stages else None
         known = [m for m in (_meets(r, family) for r in sel) if m is not None]
@@ -135,7 +131,7 @@ def specification_table(runs: Sequence[Run]) -> Table:
     """Per plan family, optimiser, plan with a specification and stage: how soon and how well it is met (module doc)."""
     rows = []
     for family, plan, opt, sel in _groups(runs):
-        if not _has_spec(sel):
+        if not has_specification(sel):
             continue
         for stage in stage_order(runs, plan):
             sts = [st for r in sel for st in r.stages if st.stage == stage]
