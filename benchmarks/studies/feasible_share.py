@@ -29,7 +29,7 @@ from scipy.stats import qmc
 from tuners.loop import StageContext
 from tuners.plans.catalogue import get_plan
 from tuners.plans.model import Plan, Stage
-from uuv_envs.gains import loop_slice
+from tuners.problems.instances import stage_instance
 
 __all__ = ["StageShare", "stage_share", "plan_shares", "main"]
 
@@ -88,15 +88,7 @@ def stage_share(stage: Stage, n: int = 1024, seed: int = 0, inherited: dict[str,
 def plan_shares(plan: Plan, n: int = 1024, seed: int = 0, names: list[str] | None = None) -> list[StageShare]:
     """:func:`stage_share` of every stage of ``plan`` (of ``names`` only, if given), the loops a stage
     inherits at the vehicle's manual gains."""
-    by_name = {st.name: st for st in plan.stages}
-    shares = []
-    for st in plan.stages:
-        if names is not None and st.name not in names:
-            continue
-        manual = np.asarray(st.vehicle.manual_gains, dtype=float)
-        loops = [loop for dep in st.inherit for loop in by_name[dep].loops]
-        shares.append(stage_share(st, n, seed, {loop: manual[loop_slice(loop)] for loop in loops}))
-    return shares
+    return [stage_share(stage_instance(plan, st.name), n, seed) for st in plan.stages if names is None or st.name in names]
 
 
 def _pct(k: int, n: int) -> str:

@@ -69,6 +69,9 @@ __all__ = [
     "square_robust",
     "get_plan",
     "plan_names",
+    "robust_plan",
+    "ROBUST_SUFFIX",
+    "builder",
 ]
 
 
@@ -144,6 +147,12 @@ _BUILDERS: dict[str, Callable[[object], Plan]] = {
     "simultaneous-spec": lambda vehicle: with_specification(simultaneous_plan(vehicle)),
     "simultaneous-spec-progress": lambda vehicle: with_specification(simultaneous_progress_plan(vehicle)),
 }
+
+
+def builder(family: str) -> Callable[[object], Plan]:
+    """The builder of a plan family (:data:`FAMILIES`): a function of the vehicle (None: VITA-1) to the plan."""
+    check_choice(family, "family", "builder", FAMILIES)
+    return _BUILDERS[family]
 
 
 def paper_staged() -> Plan:
@@ -279,6 +288,24 @@ def _robust(plan: Plan, name: str, kwargs: dict[str, Any], thresholds: bool) -> 
         for st in plan.stages
     )
     return Plan(name=name, stages=stages)
+
+
+#: The name suffix of a plan on a training scenario set (:func:`robust_plan`).
+ROBUST_SUFFIX = "-robust"
+
+
+def robust_plan(
+    plan: Plan, scenarios: str = "all", n: int = 16, seed: int = 0, aggregate: str = "cvar:0.9", *, thresholds: bool = True
+) -> Plan:
+    """Any plan with every stage on ``n`` training scenarios of the named set, costed by ``aggregate``, named ``<plan>-robust``.
+
+    ``paper-staged-robust`` is this of ``paper-staged`` (:func:`paper_staged_robust` gives the
+    parameters); the stages keep their vehicle, specification and objective.
+    """
+    if not isinstance(plan, Plan):
+        raise TypeError(f"The 'plan' parameter of robust_plan must be a Plan. Got {plan!r} instead.")
+    kw = _scenario_kwargs(scenarios, n, seed, aggregate, "robust_plan")
+    return _robust(plan, plan.name + ROBUST_SUFFIX, kw, thresholds)
 
 
 def paper_staged_robust(

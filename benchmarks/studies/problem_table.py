@@ -1,0 +1,165 @@
+"""The instance table: milliseconds per evaluation and the best known value of every tuning problem.
+
+Run ``python -m benchmarks.studies.problem_table`` (``--instances`` a shell pattern over the ids,
+``--optimizers``, ``--seeds``, ``--budget-scale``, ``--robust-square-budget``). For each instance
+of :data:`tuners.problems.INSTANCES`:
+
+* ``ms_per_evaluation``: the median wall time of ``--timing`` single evaluations of the box's
+  centre through :class:`tuners.problems.Function` (after one to compile), on this machine;
+* ``best_known``: the lowest objective of a feasible evaluation over the vehicle's manual gains
+  (when they lie in the box) and runs of each optimiser and seed through the tuning loop
+  (:func:`tuners.loop.run_stage`, the instance's stage with no stop threshold, at its budget
+  times ``--budget-scale``; a robust square at ``--robust-square-budget``, since each of its
+  evaluations flies 16 scenarios of the 18-D square).
+
+The table is merged into ``--out`` (default ``tuners/data/problems.json``, which
+:attr:`tuners.problems.Instance.best_known` reads): a best value is replaced only by a lower one,
+and each entry keeps what found it and the command. With ``--markdown`` the table of
+docs/problems.md section 2 is printed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import shlex
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tuners.loop import run_stage
+from tuners.problems import INSTANCES, get, instance_ids
+from tuners.problems.instances import TABLE_FILE
+from tuners.provenance import run_provenance
+
+__all__ = ["time_instance", "best_of_runs", "main", "markdown"]
+
+DEFAULT_OUT = Path(__file__).resolve().parents[2] / "tuners" / "data" / TABLE_FILE
+
+
+def time_instance(instance_id: str, n: int = 20) -> float:
+    """Median wall time of ``n`` single evaluations of the box centre, ms (one more first, to compile)."""
+    inst = get(instance_id)
+    fn = inst.function()
+    x = inst.bounds.mean(axis=1)
+    fn.evaluate_batch(x)
+    times = []
+    for _ in range(n):
+        t = time.perf_counter()
+        fn.evaluate_batch(x)
+        times.append(time.perf_counter() - t)
+    fn.close()
+    return 1e3 * float(np.median(times))
+
+
+Candidate = tuple[float, tuple[float, ...], str, int]
+
+
+def _candidates(instance_id: str, optimizers: list[str], seeds: int, budget: int) -> list[Candidate]:
+    """(value, gains, found_by, budget) of the best feasible evaluation of each source."""
+    inst = get(instance_id)
+    out = []
+    manual = inst.stage.vehicle.manual()[inst.stage.slots]
+    box = inst.bounds
+    if np.all((manual >= box[:, 0]) & (manual <= box[:, 1])):
+        e = inst.function().evaluate(manual)
+        if e.feasible:
+            out.append((e.value, tuple(map(float, manual)), "manual", 1))
+    stage = replace(inst.stage, cost_threshold=None, max_evaluations=budget)
+    for opt in optimizers:
+        for seed in range(seeds):
+            res = run_stage(stage, opt, seed=seed)
+            best = None
+            for e in res.evaluations:
+                if e.constraints is not None and not all(v <= 0.0 for v in e.constraints.values()):
+                    continue
+                v = e.log_cost if e.objective_log_cost is None else e.objective_log_cost
+                if best is None or v < best[0]:
+                    best = (float(v), tuple(map(float, e.gains)))
+            if best is not None:
+                out.append((best[0], best[1], f"{opt} seed {seed}", budget))
+    return out
+
+
+def best_of_runs(instance_id: str, optimizers: list[str], seeds: int, budget: int) -> dict[str, Any] | None:
+    """The best known entry (``value``, ``gains``, ``found_by``, ``budget``) from the manual gains and the runs."""
+    cands = _candidates(instance_id, optimizers, seeds, budget)
+    if not cands:
+        return None
+    v, g, by, b = min(cands, key=lambda c: c[0])
+    return {"value": v, "gains": list(g), "found_by": by, "budget": b}
+
+
+def markdown(table: dict[str, Any]) -> str:
+    """docs/problems.md's table: id, dimension, target, best known, found by, ms per evaluation."""
+    lines = [
+        "| id | d | objective | constraints | target | best known | found by | ms / eval |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for iid in INSTANCES:
+        inst = get(iid)
+        row = table.get(iid, {})
+        best = row.get("best_known")
+        target = "-" if inst.target is None else f"{inst.target:.4f}"
+        ms = row.get("ms_per_evaluation")
+        value = "-" if best is None else f"{best['value']:.4f}"
+        by = "-" if best is None else f"{best['found_by']}, {best['budget']} evals"
+        kind = inst.objective.split(" (")[0] + (" (CVaR)" if inst.robust else "")
+        lines.append(
+            f"| `{iid}` | {inst.dimension} | {kind} | {len(inst.constraints) or '-'} | {target} | {value} | {by} "
+            f"| {'-' if ms is None else f'{ms:.1f}'} |"
+        )
+    return "\n".join(lines)
+
+
+def _write(path: Path, data: dict[str, Any]) -> None:
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+    os.replace(tmp, path)  # a kill mid-write leaves the old table whole
+
+
+def main(argv: list[str] | None = None) -> None:
+    """The command line."""
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.studies.problem_table", description=__doc__.split("\n")[0])
+    ap.add_argument("--instances", default=None, help="shell pattern over the ids (default: all)")
+    ap.add_argument("--optimizers", default="cmaes,tpe")
+    ap.add_argument("--seeds", type=int, default=1)
+    ap.add_argument("--budget-scale", type=float, default=1.0)
+    ap.add_argument("--robust-square-budget", type=int, default=200)
+    ap.add_argument("--timing", type=int, default=20, help="evaluations timed per instance (default 20)")
+    ap.add_argument("--no-best", action="store_true", help="time only")
+    ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    ap.add_argument("--markdown", action="store_true", help="print the table from --out and stop")
+    args = ap.parse_args(argv)
+    data = json.loads(args.out.read_text(encoding="utf-8")) if args.out.is_file() else {}
+    table = data.setdefault("instances", {})
+    if args.markdown:
+        print(markdown(table))
+        return
+    command = "python -m benchmarks.studies.problem_table " + shlex.join(sys.argv[1:] if argv is None else argv)
+    data["timing_provenance"] = run_provenance()
+    optimizers = [o for o in args.optimizers.split(",") if o]
+    for iid in instance_ids(args.instances):
+        inst = get(iid)
+        row = table.setdefault(iid, {})
+        row["ms_per_evaluation"] = round(time_instance(iid, args.timing), 3)
+        if not args.no_best:
+            square_robust = inst.robust and inst.dimension == 18
+            budget = args.robust_square_budget if square_robust else max(1, round(inst.budget * args.budget_scale))
+            new = best_of_runs(iid, optimizers, args.seeds, budget)
+            old = row.get("best_known")
+            if new is not None and (old is None or new["value"] < old["value"]):
+                row["best_known"] = {**new, "command": command}
+        _write(args.out, data)
+        best = row.get("best_known")
+        print(f"{iid}: {row['ms_per_evaluation']:.2f} ms, best {math.nan if best is None else best['value']:.4f}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
