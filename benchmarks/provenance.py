@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import functools
 import hashlib
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+import uuv_envs
 from tuners import provenance as _tp
 
 __all__ = ["PACKAGES", "LIBRARIES", "source_hash", "library_versions", "provenance", "is_stale"]
@@ -48,13 +48,6 @@ def library_versions() -> dict[str, str | None]:
     return _tp.library_versions(LIBRARIES)
 
 
-def _project_version() -> str | None:
-    try:
-        return metadata.version("uuv-tune")
-    except metadata.PackageNotFoundError:  # pragma: no cover - a checkout that was never installed
-        return None
-
-
 @functools.lru_cache(maxsize=1)
 def provenance() -> dict[str, Any]:
     """``{"version", "source_hash", "libraries", "machine"}`` of the code running in this process (cached).
@@ -62,7 +55,7 @@ def provenance() -> dict[str, Any]:
     Computed once per process: a worker reports the source it started with. ``machine`` is
     :func:`tuners.provenance.machine` (CPU model, BLAS kernels and their thread counts).
     """
-    return {"version": _project_version(), "source_hash": source_hash(), "libraries": library_versions(),
+    return {"version": uuv_envs.__version__, "source_hash": source_hash(), "libraries": library_versions(),
             "machine": _tp.machine()}
 
 

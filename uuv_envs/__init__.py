@@ -31,7 +31,18 @@ __all__ = [
     "linearize",
     "validation",
 ]
-__version__ = "0.4.0"
+
+def _project_version() -> str:
+    # the installed distribution's version: one number for the three packages (pyproject.toml)
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("uuv-tune")
+    except PackageNotFoundError:  # pragma: no cover - a source tree on sys.path without an install
+        return "0+unknown"
+
+
+__version__ = _project_version()
 
 
 def __getattr__(name: str):

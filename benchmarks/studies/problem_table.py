@@ -7,10 +7,11 @@ of :data:`tuners.problems.INSTANCES`:
 * ``ms_per_evaluation``: the median wall time of ``--timing`` single evaluations of the box's
   centre through :class:`tuners.problems.Function` (after one to compile), on this machine;
 * ``best_known``: the lowest objective of a feasible evaluation over the vehicle's manual gains
-  (when they lie in the box) and runs of each optimiser and seed through the tuning loop
+  (when they lie in the box), on a robust instance the best gains of its nominal twin, and runs
+  of each optimiser and seed through the tuning loop
   (:func:`tuners.loop.run_stage`, the instance's stage with no stop threshold, at its budget
   times ``--budget-scale``; a robust square at ``--robust-square-budget``, since each of its
-  evaluations flies 16 scenarios of the 18-D square).
+  evaluations flies 16 scenarios of the 18-D square; 0 runs none).
 
 The table is merged into ``--out`` (default ``tuners/data/problems.json``, which
 :attr:`tuners.problems.Instance.best_known` reads): a best value is replaced only by a lower one,
@@ -34,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from tuners.loop import run_stage
+from tuners.plans.catalogue import ROBUST_SUFFIX
 from tuners.problems import INSTANCES, get, instance_ids
 from tuners.problems.instances import TABLE_FILE
 from tuners.provenance import run_provenance
@@ -61,16 +63,23 @@ def time_instance(instance_id: str, n: int = 20) -> float:
 Candidate = tuple[float, tuple[float, ...], str, int]
 
 
-def _candidates(instance_id: str, optimizers: list[str], seeds: int, budget: int) -> list[Candidate]:
-    """(value, gains, found_by, budget) of the best feasible evaluation of each source."""
+def _candidates(
+    instance_id: str, optimizers: list[str], seeds: int, budget: int, others: dict[str, np.ndarray] | None = None
+) -> list[Candidate]:
+    """(value, gains, found_by, budget) of the best feasible evaluation of each source: the manual gains,
+    ``others`` (label -> gains, each flown once) and a run of each optimiser and seed (none if ``budget`` is 0)."""
     inst = get(instance_id)
     out = []
-    manual = inst.stage.vehicle.manual()[inst.stage.slots]
     box = inst.bounds
-    if np.all((manual >= box[:, 0]) & (manual <= box[:, 1])):
-        e = inst.function().evaluate(manual)
-        if e.feasible:
-            out.append((e.value, tuple(map(float, manual)), "manual", 1))
+    fixed = {"manual": inst.stage.vehicle.manual()[inst.stage.slots], **(others or {})}
+    for label, g in fixed.items():
+        g = np.asarray(g, dtype=float)
+        if np.all((g >= box[:, 0]) & (g <= box[:, 1])):
+            e = inst.function().evaluate(g)
+            if e.feasible:
+                out.append((e.value, tuple(map(float, g)), label, 1))
+    if budget == 0:
+        return out
     stage = replace(inst.stage, cost_threshold=None, max_evaluations=budget)
     for opt in optimizers:
         for seed in range(seeds):
@@ -87,9 +96,11 @@ def _candidates(instance_id: str, optimizers: list[str], seeds: int, budget: int
     return out
 
 
-def best_of_runs(instance_id: str, optimizers: list[str], seeds: int, budget: int) -> dict[str, Any] | None:
-    """The best known entry (``value``, ``gains``, ``found_by``, ``budget``) from the manual gains and the runs."""
-    cands = _candidates(instance_id, optimizers, seeds, budget)
+def best_of_runs(
+    instance_id: str, optimizers: list[str], seeds: int, budget: int, others: dict[str, np.ndarray] | None = None
+) -> dict[str, Any] | None:
+    """The best known entry (``value``, ``gains``, ``found_by``, ``budget``) from the manual gains, ``others`` and the runs."""
+    cands = _candidates(instance_id, optimizers, seeds, budget, others)
     if not cands:
         return None
     v, g, by, b = min(cands, key=lambda c: c[0])
@@ -131,7 +142,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--optimizers", default="cmaes,tpe")
     ap.add_argument("--seeds", type=int, default=1)
     ap.add_argument("--budget-scale", type=float, default=1.0)
-    ap.add_argument("--robust-square-budget", type=int, default=200)
+    ap.add_argument("--robust-square-budget", type=int, default=200,
+                    help="evaluations of each run on a robust square (0: no runs, its nominal twin's best gains flown)")
+    ap.add_argument("--skip-done", action="store_true", help="leave out the instances that have a best known value in --out")
     ap.add_argument("--timing", type=int, default=20, help="evaluations timed per instance (default 20)")
     ap.add_argument("--no-best", action="store_true", help="time only")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
@@ -147,12 +160,16 @@ def main(argv: list[str] | None = None) -> None:
     optimizers = [o for o in args.optimizers.split(",") if o]
     for iid in instance_ids(args.instances):
         inst = get(iid)
+        if args.skip_done and table.get(iid, {}).get("best_known") is not None:
+            continue
         row = table.setdefault(iid, {})
         row["ms_per_evaluation"] = round(time_instance(iid, args.timing), 3)
         if not args.no_best:
             square_robust = inst.robust and inst.dimension == 18
             budget = args.robust_square_budget if square_robust else max(1, round(inst.budget * args.budget_scale))
-            new = best_of_runs(iid, optimizers, args.seeds, budget)
+            twin = table.get(iid.replace(ROBUST_SUFFIX + "/", "/"), {}).get("best_known") if inst.robust else None
+            others = {} if twin is None else {f"the nominal instance's best ({twin['found_by']})": np.array(twin["gains"])}
+            new = best_of_runs(iid, optimizers, args.seeds, budget, others)
             old = row.get("best_known")
             if new is not None and (old is None or new["value"] < old["value"]):
                 row["best_known"] = {**new, "command": command}

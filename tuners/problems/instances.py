@@ -27,21 +27,22 @@ from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from importlib.resources import files
 from types import MappingProxyType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from tuners.plans.catalogue import FAMILIES, PLAN_PREFIX, builder, robust_plan
+from tuners.plans.catalogue import FAMILIES, PLAN_PREFIX, ROBUST_SUFFIX, builder, robust_plan
 from tuners.plans.model import Plan, Stage
 from uuv_envs.gains import loop_slots
 from uuv_envs.validation import did_you_mean
+
+if TYPE_CHECKING:  # pragma: no cover
+    from tuners.problems.function import Function
 
 __all__ = ["INSTANCES", "VEHICLES", "Instance", "BestKnown", "get", "instance_ids", "stage_instance"]
 
 #: The vehicles whose plans are instances (the shipped ones).
 VEHICLES: tuple[str, ...] = ("vita1", "bluerov2-heavy")
-#: The plan families that are instances, each also on the robust training set (``-robust``).
-_FAMILIES: tuple[str, ...] = FAMILIES
 
 
 @dataclass(frozen=True)
@@ -168,7 +169,7 @@ class Instance:
         row = _table().get(self.id)
         return None if row is None else row.get("ms_per_evaluation")
 
-    def function(self, seed: int = 0) -> Any:
+    def function(self, seed: int = 0) -> Function:
         """The instance's objective, built: a :class:`tuners.problems.function.Function`.
 
         ``seed`` seeds the noise of a robust instance (the env's ``reset(seed=...)``); a nominal
@@ -202,8 +203,8 @@ def _plan_names() -> tuple[tuple[str, str, bool, str], ...]:
     out = []
     for vehicle in VEHICLES:
         for robust in (False, True):
-            for fam in _FAMILIES:
-                name = f"{PLAN_PREFIX[vehicle]}-{fam}" + ("-robust" if robust else "")
+            for fam in FAMILIES:
+                name = f"{PLAN_PREFIX[vehicle]}-{fam}" + (ROBUST_SUFFIX if robust else "")
                 out.append((vehicle, fam, robust, name))
     return tuple(out)
 
@@ -243,7 +244,6 @@ def instance_ids(pattern: str | None = None) -> tuple[str, ...]:
     return found
 
 
-@functools.cache
 def get(instance_id: str) -> Instance:
     """The instance of id ``instance_id`` (one of :data:`INSTANCES`)."""
     if not isinstance(instance_id, str):
@@ -255,6 +255,11 @@ def get(instance_id: str) -> Instance:
             f"The 'instance_id' parameter of get must be one of the {len(INSTANCES)} ids of tuners.problems.INSTANCES, "
             f"such as {INSTANCES[0]!r}. Got {instance_id!r} instead." + did_you_mean(instance_id, INSTANCES)
         )
+    return _get(instance_id)
+
+
+@functools.cache
+def _get(instance_id: str) -> Instance:
     vehicle, name, stage = instance_id.split("/")
     return Instance(id=instance_id, vehicle=vehicle, plan=name, stage=stage_instance(_plan(name), stage))
 

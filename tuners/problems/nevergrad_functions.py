@@ -40,8 +40,9 @@ class UUVFunction(ExperimentFunction):
     ----------
     instance_id : str
         The instance (``"vita1/paper-staged/roll"``, ...).
-    seed : int
-        Seeds the noise of a robust instance.
+    noise_seed : int
+        Seeds the noise of a robust instance (not ``seed``: Nevergrad's benchmark records its own
+        experiment seed under that name beside the function's descriptors).
 
     Examples
     --------
@@ -53,9 +54,9 @@ class UUVFunction(ExperimentFunction):
     True
     """
 
-    def __init__(self, instance_id: str, seed: int = 0) -> None:
+    def __init__(self, instance_id: str, noise_seed: int = 0) -> None:
         inst = get(instance_id)
-        self._fn = Function(inst, seed=check_int(seed, "seed", "UUVFunction", low=0))
+        self._fn = Function(inst, seed=check_int(noise_seed, "noise_seed", "UUVFunction", low=0))
         box = inst.bounds
         param = ng.p.Array(shape=(inst.dimension,), lower=box[:, 0], upper=box[:, 1]).set_name("gains")
         super().__init__(self._loss, param)
