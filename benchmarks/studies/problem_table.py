@@ -13,6 +13,10 @@ of :data:`tuners.problems.INSTANCES`:
   times ``--budget-scale``; a robust square at ``--robust-square-budget``, since each of its
   evaluations flies 16 scenarios of the 18-D square; 0 runs none).
 
+``--cross`` then flies, on each instance, the best known gains of every other instance of the same
+vehicle and stage (another cost, the specification or the robust set: gains found for one are a
+candidate for the others) and keeps the better.
+
 The table is merged into ``--out`` (default ``tuners/data/problems.json``, which
 :attr:`tuners.problems.Instance.best_known` reads): a best value is replaced only by a lower one,
 and each entry keeps what found it and the command. With ``--markdown`` the table of
@@ -28,7 +32,7 @@ import os
 import shlex
 import sys
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -60,51 +64,86 @@ def time_instance(instance_id: str, n: int = 20) -> float:
     return 1e3 * float(np.median(times))
 
 
-Candidate = tuple[float, tuple[float, ...], str, int]
+@dataclass(frozen=True)
+class Source:
+    """Gains found elsewhere (another instance's best known), a candidate for this instance."""
+
+    gains: tuple[float, ...]
+    found_by: str
+    found_on: str
+    budget: int
+
+
+def _entry(value: float, gains: tuple[float, ...], found_by: str, found_on: str, budget: int) -> dict[str, Any]:
+    return {"value": float(value), "gains": [float(g) for g in gains], "found_by": found_by, "found_on": found_on,
+            "budget": int(budget)}
 
 
 def _candidates(
-    instance_id: str, optimizers: list[str], seeds: int, budget: int, others: dict[str, np.ndarray] | None = None
-) -> list[Candidate]:
-    """(value, gains, found_by, budget) of the best feasible evaluation of each source: the manual gains,
-    ``others`` (label -> gains, each flown once) and a run of each optimiser and seed (none if ``budget`` is 0)."""
+    instance_id: str, optimizers: list[str], seeds: int, budget: int, others: list[Source] | None = None
+) -> list[dict[str, Any]]:
+    """The best feasible evaluation of each source, as table entries: the manual gains, ``others`` (each
+    flown once) and a run of each optimiser and seed (none if ``budget`` is 0)."""
     inst = get(instance_id)
-    out = []
     box = inst.bounds
-    fixed = {"manual": inst.stage.vehicle.manual()[inst.stage.slots], **(others or {})}
-    for label, g in fixed.items():
-        g = np.asarray(g, dtype=float)
-        if np.all((g >= box[:, 0]) & (g <= box[:, 1])):
+    manual = inst.stage.vehicle.manual()[inst.stage.slots]
+    fixed = [Source(tuple(map(float, manual)), "manual", instance_id, 1), *(others or [])]
+    out = []
+    for src in fixed:
+        g = np.asarray(src.gains, dtype=float)
+        if g.shape == (inst.dimension,) and np.all((g >= box[:, 0]) & (g <= box[:, 1])):
             e = inst.function().evaluate(g)
             if e.feasible:
-                out.append((e.value, tuple(map(float, g)), label, 1))
+                out.append(_entry(e.value, src.gains, src.found_by, src.found_on, src.budget))
     if budget == 0:
         return out
     stage = replace(inst.stage, cost_threshold=None, max_evaluations=budget)
     for opt in optimizers:
         for seed in range(seeds):
             res = run_stage(stage, opt, seed=seed)
-            best = None
-            for e in res.evaluations:
-                if e.constraints is not None and not all(v <= 0.0 for v in e.constraints.values()):
-                    continue
+            feasible = [e for e in res.evaluations if e.constraints is None or all(v <= 0.0 for v in e.constraints.values())]
+            if feasible:
+                e = min(feasible, key=lambda e: e.log_cost if e.objective_log_cost is None else e.objective_log_cost)
                 v = e.log_cost if e.objective_log_cost is None else e.objective_log_cost
-                if best is None or v < best[0]:
-                    best = (float(v), tuple(map(float, e.gains)))
-            if best is not None:
-                out.append((best[0], best[1], f"{opt} seed {seed}", budget))
+                out.append(_entry(v, e.gains, f"{opt} seed {seed}", instance_id, budget))
     return out
 
 
 def best_of_runs(
-    instance_id: str, optimizers: list[str], seeds: int, budget: int, others: dict[str, np.ndarray] | None = None
+    instance_id: str, optimizers: list[str], seeds: int, budget: int, others: list[Source] | None = None
 ) -> dict[str, Any] | None:
-    """The best known entry (``value``, ``gains``, ``found_by``, ``budget``) from the manual gains, ``others`` and the runs."""
+    """The best known entry (``value``, ``gains``, ``found_by``, ``found_on``, ``budget``) of the candidates."""
     cands = _candidates(instance_id, optimizers, seeds, budget, others)
-    if not cands:
-        return None
-    v, g, by, b = min(cands, key=lambda c: c[0])
-    return {"value": v, "gains": list(g), "found_by": by, "budget": b}
+    return min(cands, key=lambda c: c["value"]) if cands else None
+
+
+def _source(iid: str, entry: dict[str, Any]) -> Source:
+    return Source(tuple(entry["gains"]), entry["found_by"], entry.get("found_on", iid), entry["budget"])
+
+
+def _merge(row: dict[str, Any], new: dict[str, Any] | None, command: str) -> bool:
+    """Put ``new`` in ``row`` if it is lower than what is there; True if it was."""
+    old = row.get("best_known")
+    if new is None or (old is not None and new["value"] >= old["value"]):
+        return False
+    row["best_known"] = {**new, "command": command}
+    return True
+
+
+def _cross(table: dict[str, Any], ids: tuple[str, ...], command: str) -> None:
+    """On each of ``ids``, the best known gains of the other instances of its vehicle and stage, flown once each."""
+    for iid in ids:
+        inst = get(iid)
+        others = [
+            _source(other, row["best_known"]) for other, row in table.items()
+            if other != iid and row.get("best_known") is not None
+            and other.split("/")[0] == inst.vehicle and other.split("/")[2] == inst.stage.name
+        ]
+        row = table.setdefault(iid, {})
+        old = (row.get("best_known") or {}).get("value")
+        new = best_of_runs(iid, [], 0, 0, others)
+        if _merge(row, new, command):
+            print(f"{iid}: {old} -> {new['value']:.4f} ({new['found_by']} on {new['found_on']})", flush=True)
 
 
 def markdown(table: dict[str, Any]) -> str:
@@ -120,7 +159,8 @@ def markdown(table: dict[str, Any]) -> str:
         target = "-" if inst.target is None else f"{inst.target:.4f}"
         ms = row.get("ms_per_evaluation")
         value = "-" if best is None else f"{best['value']:.4f}"
-        by = "-" if best is None else f"{best['found_by']}, {best['budget']} evals"
+        on = "" if best is None or best.get("found_on", iid) == iid else f" on `{best['found_on']}`"
+        by = "-" if best is None else f"{best['found_by']}{on}, {best['budget']} evals"
         kind = inst.objective.split(" (")[0] + (" (CVaR)" if inst.robust else "")
         lines.append(
             f"| `{iid}` | {inst.dimension} | {kind} | {len(inst.constraints) or '-'} | {target} | {value} | {by} "
@@ -145,6 +185,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--robust-square-budget", type=int, default=200,
                     help="evaluations of each run on a robust square (0: no runs, its nominal twin's best gains flown)")
     ap.add_argument("--skip-done", action="store_true", help="leave out the instances that have a best known value in --out")
+    ap.add_argument("--cross", action="store_true",
+                    help="fly, on each instance, the best known gains of every other instance of its vehicle and stage "
+                         "(no runs, no timing)")
     ap.add_argument("--timing", type=int, default=20, help="evaluations timed per instance (default 20)")
     ap.add_argument("--no-best", action="store_true", help="time only")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
@@ -158,6 +201,10 @@ def main(argv: list[str] | None = None) -> None:
     command = "python -m benchmarks.studies.problem_table " + shlex.join(sys.argv[1:] if argv is None else argv)
     data["timing_provenance"] = run_provenance()
     optimizers = [o for o in args.optimizers.split(",") if o]
+    if args.cross:
+        _cross(table, instance_ids(args.instances), command)
+        _write(args.out, data)
+        return
     for iid in instance_ids(args.instances):
         inst = get(iid)
         if args.skip_done and table.get(iid, {}).get("best_known") is not None:
@@ -167,12 +214,10 @@ def main(argv: list[str] | None = None) -> None:
         if not args.no_best:
             square_robust = inst.robust and inst.dimension == 18
             budget = args.robust_square_budget if square_robust else max(1, round(inst.budget * args.budget_scale))
-            twin = table.get(iid.replace(ROBUST_SUFFIX + "/", "/"), {}).get("best_known") if inst.robust else None
-            others = {} if twin is None else {f"the nominal instance's best ({twin['found_by']})": np.array(twin["gains"])}
-            new = best_of_runs(iid, optimizers, args.seeds, budget, others)
-            old = row.get("best_known")
-            if new is not None and (old is None or new["value"] < old["value"]):
-                row["best_known"] = {**new, "command": command}
+            twin_id = iid.replace(ROBUST_SUFFIX + "/", "/")
+            twin = table.get(twin_id, {}).get("best_known") if inst.robust else None
+            others = [] if twin is None else [_source(twin_id, twin)]
+            _merge(row, best_of_runs(iid, optimizers, args.seeds, budget, others), command)
         _write(args.out, data)
         best = row.get("best_known")
         print(f"{iid}: {row['ms_per_evaluation']:.2f} ms, best {math.nan if best is None else best['value']:.4f}", flush=True)

@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import json
 
-import numpy as np
-
 from benchmarks.studies import problem_table
 from tuners.problems import get
 
@@ -38,9 +36,11 @@ def test_a_best_known_value_is_replaced_only_by_a_lower_one(tmp_path):
 
 def test_a_robust_square_without_runs_flies_its_twins_best_gains():
     twin = get("vita1/paper-simultaneous/square").best_known
-    cands = problem_table._candidates("vita1/paper-simultaneous-robust/square", [], 0, 0,
-                                      {"twin": np.array(twin.gains)})
-    assert {c[2] for c in cands} <= {"manual", "twin"} and all(c[3] == 1 for c in cands)
+    src = problem_table.Source(twin.gains, twin.found_by, "vita1/paper-simultaneous/square", twin.budget)
+    cands = problem_table._candidates("vita1/paper-simultaneous-robust/square", [], 0, 0, [src])
+    assert len(cands) == 2  # the manual gains and the twin's, each flown once (both complete the square)
+    by_twin = [c for c in cands if c["found_on"] == "vita1/paper-simultaneous/square"]
+    assert by_twin and by_twin[0]["gains"] == list(twin.gains) and by_twin[0]["budget"] == twin.budget
 
 
 def test_the_markdown_table_lists_every_instance(capsys):

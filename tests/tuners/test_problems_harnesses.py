@@ -62,6 +62,7 @@ def test_a_study_sets_the_constraints_on_each_trial_and_flies_each_point_once(hu
         assert dict(t.constraints) == pytest.approx(e.constraints)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sampler", ["TPESampler", "CmaEsSampler"])
 def test_a_sampler_on_the_problem_asks_what_it_asks_through_uuv_tune(hub, sampler):
     """Same seed, same sampler: the same trials, evaluation for evaluation (the box in other units: to 1e-12)."""
@@ -99,6 +100,7 @@ def test_ioh_wraps_an_instance_with_its_box_target_and_hidden_constraints():
         to_ioh("vita1/paper-staged/yaw", function=inst.function())
 
 
+@pytest.mark.slow
 def test_ioh_analyzer_files_are_what_iohanalyzer_reads(tmp_path):
     pytest.importorskip("ioh")
     from benchmarks.studies.ioh_run import read_back, run

@@ -57,6 +57,9 @@ class BestKnown:
         The tuned gains, in the order of :attr:`Instance.names` (physical units).
     found_by : str
         The optimiser and seed (or ``"manual"``: the vehicle's manual gains).
+    found_on : str
+        The instance whose run found the gains: this one, or another of the same vehicle and stage
+        (gains tuned to another cost, the specification or the robust set, flown here).
     budget : int
         Evaluations of the run that found them.
     command : str
@@ -66,6 +69,7 @@ class BestKnown:
     value: float
     gains: tuple[float, ...]
     found_by: str
+    found_on: str
     budget: int
     command: str = ""
 
@@ -161,7 +165,8 @@ class Instance:
             return None
         b = row["best_known"]
         return BestKnown(value=float(b["value"]), gains=tuple(map(float, b["gains"])), found_by=str(b["found_by"]),
-                         budget=int(b["budget"]), command=str(b.get("command", "")))
+                         found_on=str(b.get("found_on", self.id)), budget=int(b["budget"]),
+                         command=str(b.get("command", "")))
 
     @property
     def ms_per_evaluation(self) -> float | None:
