@@ -77,9 +77,12 @@ def test_relative_links_of_the_readme_and_docs_resolve():
 
 
 def test_no_machine_path_in_the_readme_or_docs():
+    """Nor in the package data (the instance table records its commands) or the OptunaHub package."""
     pattern = re.compile(r"(?<![\w.~-])/(?:work|tmp|home|root|Users)/")
     hits = []
-    for path in [README, *sorted(p for p in DOCS.rglob("*") if p.suffix in {".md", ".json", ".toml", ".py", ".csv"})]:
+    shipped = [*(ROOT / "tuners" / "data").iterdir(), *(ROOT / "optunahub").rglob("*")]
+    texts = {".md", ".json", ".toml", ".py", ".csv"}
+    for path in [README, *sorted(p for p in [*DOCS.rglob("*"), *shipped] if p.suffix in texts)]:
         for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
             if pattern.search(line):
                 hits.append(f"{path.relative_to(ROOT)}:{n}")

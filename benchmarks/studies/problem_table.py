@@ -169,6 +169,19 @@ def markdown(table: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _without_out(args: list[str]) -> list[str]:
+    """The arguments without ``--out PATH``: a table records what measured it, not where this machine kept it."""
+    out, skip = [], False
+    for a in args:
+        if skip:
+            skip = False
+        elif a == "--out":
+            skip = True
+        elif not a.startswith("--out="):
+            out.append(a)
+    return out
+
+
 def _write(path: Path, data: dict[str, Any]) -> None:
     tmp = path.with_suffix(".json.tmp")
     tmp.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n", encoding="utf-8")
@@ -198,7 +211,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.markdown:
         print(markdown(table))
         return
-    command = "python -m benchmarks.studies.problem_table " + shlex.join(sys.argv[1:] if argv is None else argv)
+    command = "python -m benchmarks.studies.problem_table " + shlex.join(_without_out(sys.argv[1:] if argv is None else argv))
     data["timing_provenance"] = run_provenance()
     optimizers = [o for o in args.optimizers.split(",") if o]
     if args.cross:

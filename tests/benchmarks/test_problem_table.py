@@ -17,7 +17,7 @@ def test_a_best_known_value_is_replaced_only_by_a_lower_one(tmp_path):
                         "--out", str(out)])
     first = json.loads(out.read_text())["instances"][ROLL]["best_known"]
     assert first["found_by"] in ("manual", "random seed 0") and first["budget"] in (1, 4)
-    assert "--instances" in first["command"]
+    assert "--instances" in first["command"] and "--out" not in first["command"] and str(tmp_path) not in first["command"]
     f = get(ROLL).function()
     assert f(first["gains"]) == first["value"]  # the gains give the value
     # a worse run leaves it; a better one replaces it
