@@ -116,13 +116,11 @@ def test_code_references_to_model_md_resolve():
     assert not missing, missing
 
 
-def _layout(text: str) -> str:
-    return text.split("\n## Layout", 1)[1].split("\n## ", 1)[0]
-
-
-def test_the_readme_layout_names_every_module(readme):
-    """Each module and subpackage of the three packages is named (backquoted) in the README's Layout section."""
-    named = {w.removesuffix(".py").removesuffix("/") for w in re.findall(r"`([\w./]+)`", _layout(readme))}
+def test_the_layout_page_names_every_module():
+    """Each module and subpackage of the three packages is named (backquoted) in docs/layout.md, which the README links."""
+    layout = (ROOT / "docs" / "layout.md").read_text(encoding="utf-8")
+    assert "docs/layout.md" in (ROOT / "README.md").read_text(encoding="utf-8")
+    named = {w.removesuffix(".py").removesuffix("/") for w in re.findall(r"`([\w./]+)`", layout)}
     missing = []
     for pkg in ("uuv_envs", "tuners", "benchmarks"):
         for path in sorted((ROOT / pkg).rglob("*.py")):
@@ -130,4 +128,4 @@ def test_the_readme_layout_names_every_module(readme):
             parts = [p for p in rel.parts if p not in ("__init__", "__main__")]
             if parts and parts[-1] not in named:
                 missing.append(f"{pkg}/{'/'.join(parts)}")
-    assert not missing, f"not named in the README's Layout: {missing}"
+    assert not missing, f"not named in docs/layout.md: {missing}"

@@ -5,7 +5,9 @@ One command makes the table::
     python -m benchmarks.studies.spec_stages --optimizers bo,tpe,random --stages roll,pitch,yaw --seeds 10 --budget 200
 
 Each cell is one :func:`tuners.run_stage` of a paper-staged attitude stage (the paper's box) with
-the specification ``--constraints`` (default ``["overshoot <= 10"]``, in ``env_kwargs``), no
+the specification ``--constraints`` (default ``["overshoot <= 10"]``, in ``env_kwargs``) or, with
+``--plan``, the stage of that plan with its own specification (any stage, the loops it inherits
+at the vehicle's manual gains), no
 threshold stop (``cost_threshold`` None) and ``--budget`` evaluations, for run seeds
 ``0 .. seeds-1`` (the stage seed derived from each), in a process pool of ``--workers`` (2)
 processes with one thread each (:func:`tuners.runner.worker_init`). It prints, per stage x
@@ -43,10 +45,20 @@ __all__ = ["DEFAULT_CONSTRAINTS", "spec_stage", "run_cell", "run_grid", "summari
 DEFAULT_CONSTRAINTS = ("overshoot <= 10",)
 
 
-def spec_stage(stage: str, constraints: Sequence[str] = DEFAULT_CONSTRAINTS, budget: int = 200):
-    """The paper-staged stage ``stage`` with the specification ``constraints``, no threshold, ``budget`` evaluations."""
-    from tuners.plans.catalogue import staged_plan
+def spec_stage(stage: str, constraints: Sequence[str] = DEFAULT_CONSTRAINTS, budget: int = 200, plan: str | None = None):
+    """The paper-staged stage ``stage`` with the specification ``constraints``, no threshold, ``budget`` evaluations.
 
+    With ``plan`` (a plan name), the stage is that plan's, with its own specification (``constraints``
+    unused) and the loops it inherits at the vehicle's manual gains
+    (:func:`tuners.problems.instances.stage_instance`).
+    """
+    from tuners.plans.catalogue import get_plan, staged_plan
+
+    if plan is not None:
+        from tuners.problems.instances import stage_instance
+
+        st = stage_instance(get_plan(plan), stage)
+        return dataclasses.replace(st, cost_threshold=None, max_evaluations=int(budget))
     st = {s.name: s for s in staged_plan().stages}[stage]
     kwargs = {**st.env_kwargs, "constraints": list(constraints)}
     return dataclasses.replace(st, env_kwargs=kwargs, cost_threshold=None, max_evaluations=int(budget))
@@ -60,8 +72,9 @@ def run_cell(
     budget: int = 200,
     constraints: Sequence[str] = DEFAULT_CONSTRAINTS,
     options: dict[str, Any] | None = None,
+    plan: str | None = None,
 ) -> dict[str, Any]:
-    """Run one stage x optimiser x seed; return its record (JSON-able).
+    """Run one stage x optimiser x seed; return its record (JSON-able). ``plan``: as :func:`spec_stage`.
 
     Returns
     -------
@@ -72,7 +85,7 @@ def run_cell(
     """
     from tuners.loop import run_stage
 
-    st = spec_stage(stage, constraints, budget)
+    st = spec_stage(stage, constraints, budget, plan)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         r = run_stage(st, optimizer, seed=int(seed), options=options)
@@ -106,8 +119,8 @@ def _worker_init() -> None:
 
 
 def _cell(args: tuple) -> dict[str, Any]:
-    stage, optimizer, seed, budget, constraints, options = args
-    return run_cell(stage, optimizer, seed, budget=budget, constraints=constraints, options=options)
+    stage, optimizer, seed, budget, constraints, options, plan = args
+    return run_cell(stage, optimizer, seed, budget=budget, constraints=constraints, options=options, plan=plan)
 
 
 def run_grid(
@@ -119,13 +132,14 @@ def run_grid(
     constraints: Sequence[str] = DEFAULT_CONSTRAINTS,
     workers: int = 2,
     options: dict[str, dict[str, Any]] | None = None,
+    plan: str | None = None,
 ) -> list[dict[str, Any]]:
     """Every stage x optimiser x seed by :func:`run_cell`, in a pool of ``workers`` one-thread processes.
 
-    ``options`` maps an optimiser name to its backend options.
+    ``options`` maps an optimiser name to its backend options; ``plan`` is :func:`spec_stage`'s.
     """
     jobs = [
-        (st, opt, int(s), budget, tuple(constraints), (options or {}).get(opt))
+        (st, opt, int(s), budget, tuple(constraints), (options or {}).get(opt), plan)
         for st in stages
         for opt in optimizers
         for s in seeds
@@ -198,6 +212,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--constraints", default=";".join(DEFAULT_CONSTRAINTS), help="';'-separated constraints")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--options", default="{}", help='JSON: optimiser -> options, e.g. {"bo": {"safe_start": false}}')
+    p.add_argument("--plan", default=None,
+                   help="take the stages from this plan, with its specification (--constraints unused) and the "
+                        "inherited loops at the manual gains")
     p.add_argument("--json", default=None, help="write the per-run records here")
     a = p.parse_args(argv)
     records = run_grid(
@@ -208,6 +225,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         constraints=[c for c in a.constraints.split(";") if c.strip()],
         workers=a.workers,
         options=json.loads(a.options),
+        plan=a.plan,
     )
     if a.json:
         with open(a.json, "w", encoding="utf-8") as f:

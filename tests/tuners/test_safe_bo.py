@@ -325,3 +325,32 @@ def test_a_lipschitz_constant_per_metric_limits_only_that_metrics_model():
 def test_a_bad_lipschitz_mapping_names_the_entry(value, error, match):
     with pytest.raises(error, match=match):
         tuners.check_options("safe-bo", {"lipschitz": value})
+
+
+def test_in_18_d_the_gps_see_the_window_near_the_incumbent_the_newest_and_every_unsafe_point():
+    """The window keeps the ``window`` points nearest the incumbent, the ``window_recent`` newest and the unsafe ones."""
+    d = 18
+    opt = tuners.make_optimizer("safe-bo", context=fake_context(500, safe=np.full(d, 0.45), dim=d), seed=0,
+                                window=40, window_recent=5)
+    rng = np.random.default_rng(1)
+    x = rng.random((200, d))
+    r2 = ((x - 0.5) ** 2).sum(1)
+    c = (r2 - np.quantile(r2, 0.9))[:, None]  # the farthest tenth unsafe
+    unsafe = np.flatnonzero(c[:, 0] > 0)
+    assert 0 < len(unsafe) < 40
+    opt.tell(x, np.ones(200), np.zeros(200), constraints=c)
+    centre = x[17]
+    rows = opt._window(centre)
+    near = np.argsort(np.abs(x - centre).max(axis=1), kind="stable")[:40]
+    assert set(near) | set(unsafe) | set(range(195, 200)) == set(rows)
+    low = tuners.make_optimizer("safe-bo", context=fake_context(500), seed=0, window=10)
+    u = rng.random((50, 2))
+    low.tell(u, np.ones(50), np.zeros(50), constraints=safety_value(u)[:, None])
+    np.testing.assert_array_equal(low._window(u[0]), np.arange(50))  # low dimension: every point
+
+
+def test_in_18_d_a_window_keeps_the_run_safe():
+    """The ball run with a window smaller than the run: every ask safe, and it still moves towards the minimum."""
+    pts, safe, f = _ball_run(0, 60, window=20, window_recent=5)
+    assert np.all(safe <= 0.0)
+    assert f.min() < f[0] - 0.05

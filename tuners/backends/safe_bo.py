@@ -40,16 +40,22 @@ from scipy.special import log_ndtr, ndtri
 
 from tuners.backends.base import BaseOptimizer
 from tuners.gp.acquisition import log_expected_improvement
-from tuners.gp.columns import Column, parse_columns
+from tuners.gp.columns import parse_columns
 from tuners.gp.hyper import Hyper
+from tuners.gp.lipschitz import stage_constants
 from tuners.gp.map_hyper import HyperPrior, fit_map_hyper
 from tuners.gp.posterior import Posterior
-from tuners.gp.safe_set import expansion_counts, fit_metric, metric_targets
+from tuners.gp.safe_set import Metric, data_window, expansion_counts, fit_metric, metric_targets, within
 from tuners.gp.trust_region import TrustRegion, box_candidates, line_candidates, perturbation_candidates
 from tuners.gp.warping import warp
 from uuv_envs.validation import check_int, check_real, check_vector
 
-__all__ = ["SafeBO"]
+__all__ = ["SafeBO", "DEFAULT_LIPSCHITZ"]
+
+#: The Lipschitz constant of a safety metric the measured table does not describe (transformed
+#: units per unit-cube width): the VITA-1 attitude boxes' trade-off between safety and expansion
+#: (docs/decisions/safe-bo.md).
+DEFAULT_LIPSCHITZ = 250.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -69,13 +75,16 @@ class _Options:
     max_step : float or None
         A candidate is certified only within this L-infinity distance (unit cube) of an observed
         safe point as well: the models' confidence is trusted near the data only. None: no limit.
-    lipschitz : float, mapping or None
-        An assumed Lipschitz constant ``L`` of a safety model's transformed metric in the
+    lipschitz : "measured", float, mapping or None
+        The Lipschitz constant ``L`` assumed of a safety model's transformed metric in the
         L-infinity unit-cube distance: a candidate is certified only if, for some observed safe
-        point ``p``, ``t(p) + L |x - p| <= bound`` in each such model as well (Sui et al. 2015's
-        Lipschitz safe set). A float applies to every safety metric; a mapping gives the constant
-        per metric (``{"overshoot": 250.0}``), the metrics it leaves out certified by their GP
-        alone. None: the GP alone.
+        point ``p``, ``t(p) + L |x - p|_inf <= bound`` in each such model as well (Sui et al.
+        2015's Lipschitz safe set). ``"measured"`` (the default): the constants measured on the
+        stage's box (:func:`tuners.gp.lipschitz.stage_constants`: a shipped vehicle's nominal step
+        stage, twice the largest slope over a Sobol sample of its box), and
+        :data:`DEFAULT_LIPSCHITZ` for a metric or a stage the table does not describe. A float
+        applies to every safety metric; a mapping gives the constant per metric (``{"overshoot":
+        250.0}``), the metrics it leaves out certified by their GP alone. None: the GP alone.
     expand_every : int
         Every this many iterations the iteration is an expansion step (0: never).
     n_expanders : int
@@ -105,13 +114,22 @@ class _Options:
     line_step_min : float
         High dimension: the shortest distance along a line (unit-cube widths); the longest is
         half the trust region's side.
+    window : int or None
+        High dimension: the GPs see at most the ``window`` observed points nearest the incumbent
+        (L-infinity), the ``window_recent`` newest and every unsafe one; None: every point. A
+        candidate far from the window's data is at the prior, whose mean is the safety bound, so
+        it is not certified: the window makes the GP rule more conservative away from the
+        incumbent, never less (the unsafe points are always seen). The Lipschitz rule uses every
+        observed safe point.
+    window_recent : int
+        High dimension: the newest points every window keeps.
     """
 
     beta: float | None = None
     delta: float = 0.1
     safe_seed: tuple[float, ...] | None = None
     max_step: float | None = 0.1
-    lipschitz: float | Mapping[str, float] | None = 250.0
+    lipschitz: str | float | Mapping[str, float] | None = "measured"
     expand_every: int = 3
     n_expanders: int = 32
     n_candidates: int = 256
@@ -130,6 +148,8 @@ class _Options:
     n_lines: int = 32
     n_line_steps: int = 12
     line_step_min: float = 1e-3
+    window: int | None = 300
+    window_recent: int = 50
 
     def __post_init__(self) -> None:
         o = "SafeBO"
@@ -149,6 +169,12 @@ class _Options:
                     raise TypeError(f"The 'lipschitz' parameter of {o} must map metric names to floats. Got key {k!r}.")
                 check_real(v, f"lipschitz[{k!r}]", o, low=0.0, low_open=True)
             object.__setattr__(self, "lipschitz", {k: float(v) for k, v in self.lipschitz.items()})
+        elif isinstance(self.lipschitz, str):
+            if self.lipschitz != "measured":
+                raise ValueError(
+                    f"The 'lipschitz' parameter of {o} must be 'measured', a float > 0, a mapping of metric names to "
+                    f"floats or None. Got {self.lipschitz!r} instead."
+                )
         elif self.lipschitz is not None:
             check_real(self.lipschitz, "lipschitz", o, low=0.0, low_open=True)
         check_int(self.expand_every, "expand_every", o, low=0)
@@ -170,22 +196,13 @@ class _Options:
         check_int(self.n_lines, "n_lines", o, low=0)
         check_int(self.n_line_steps, "n_line_steps", o, low=1)
         check_real(self.line_step_min, "line_step_min", o, low=0.0, high=self.tr_length_min / 2, low_open=True)
+        if self.window is not None:
+            check_int(self.window, "window", o, low=10)
+        check_int(self.window_recent, "window_recent", o, low=0)
 
 
 _Options.__name__ = "Options"
 _Options.__qualname__ = "SafeBO.Options"
-
-
-class _Metric:
-    """The columns of one metric, its model's prior mean and its last hyperparameters."""
-
-    def __init__(self, columns: list[Column]) -> None:
-        self.columns = columns
-        safety = [c.t_bound for c in columns if c.kind == "envelope"]
-        self.safety_bound = min(safety) if safety else None
-        self.prior_mean = self.safety_bound if safety else min(c.t_bound for c in columns)
-        self.spec_bounds = [c.t_bound for c in columns if c.kind == "specification"]
-        self.hyper: Hyper | None = None
 
 
 class SafeBO(BaseOptimizer):
@@ -212,12 +229,14 @@ class SafeBO(BaseOptimizer):
         self.budget = int(getattr(context, "budget", 200))
         self.rng = np.random.default_rng(seed)
         self.seed_point = self._seed_point(context)
+        #: metric -> the Lipschitz constant measured on this stage's box (empty unless ``lipschitz="measured"``)
+        self.measured_lipschitz: dict[str, float] = stage_constants(context) if o.lipschitz == "measured" else {}
         self._names = getattr(context, "constraint_names", None)
         self._kinds = getattr(context, "constraint_kinds", None)
         self._x = np.empty((0, d))
         self._z = np.empty(0)
         self._c: np.ndarray | None = None
-        self._metrics: list[_Metric] | None = None
+        self._metrics: list[Metric] | None = None
         self._crash: list[int] = []
         self._cost_hyper: Hyper | None = None
         self._since_fit = 0
@@ -302,7 +321,7 @@ class SafeBO(BaseOptimizer):
         for c in cols:
             if not (c.crash and c.kind == "envelope" and any(not k.crash for k in cols if k.kind == "envelope")):
                 groups.setdefault(c.key, []).append(c)
-        self._metrics = [_Metric(g) for g in groups.values()]
+        self._metrics = [Metric(g) for g in groups.values()]
 
     def _crashed(self) -> np.ndarray:
         """Rows told a crash (any crash column > 0, or not finite)."""
@@ -334,23 +353,34 @@ class SafeBO(BaseOptimizer):
         return int(pool[np.lexsort((self._z[pool], viol[pool]))[0]])
 
     # ------------------------------------------------------------------ models
-    def _fit(self) -> tuple[Posterior, list[tuple[_Metric, Posterior]]]:
+    def _window(self, center: np.ndarray) -> np.ndarray:
+        """Rows the GPs see: all, or in high dimension the window around ``center`` (option ``window``)."""
+        o = self.options
+        if not self.use_tr or o.window is None:
+            return np.arange(len(self._z))
+        return data_window(self._x, center, ~self._safe_rows(), o.window, o.window_recent)
+
+    def _fit(self, idx: np.ndarray) -> tuple[Posterior, list[tuple[Metric, Posterior]]]:
+        """The cost GP and each metric's GP on the rows ``idx``."""
         n = len(self._z)
+        x = self._x[idx]
         self._since_fit += 1
         refit = self._cost_hyper is None or n < 30 or self._since_fit >= self.options.refit_every
-        y = warp(self._z, method="rank")
+        y = warp(self._z[idx], method="rank")
         if refit:
-            self._cost_hyper = fit_map_hyper(self._x, y, prior=self.prior, init=self._cost_hyper, fresh=n % 10 == 0)
+            self._cost_hyper = fit_map_hyper(x, y, prior=self.prior, init=self._cost_hyper, fresh=n % 10 == 0)
         h = self._cost_hyper
-        cost = Posterior(self._x, y, h.length_scale, h.signal_var, h.noise_var)
+        cost = Posterior(x, y, h.length_scale, h.signal_var, h.noise_var)
         crashed = self._crashed()
         models = []
         for mt in self._metrics:
             t = metric_targets(mt.columns, self._c, crashed)
+            mt.targets = t
             if refit or mt.hyper is None:
-                post, mt.hyper = fit_metric(self._x, t, mt.prior_mean, self.safety_prior, mt.hyper)
+                post, mt.hyper = fit_metric(x, t[idx], mt.prior_mean, self.safety_prior, mt.hyper)
             else:
-                post = Posterior(self._x, t, mt.hyper.length_scale, mt.hyper.signal_var, mt.hyper.noise_var, mean=mt.prior_mean)
+                post = Posterior(x, t[idx], mt.hyper.length_scale, mt.hyper.signal_var, mt.hyper.noise_var,
+                                 mean=mt.prior_mean)
             models.append((mt, post))
         if refit:
             self._since_fit = 0
@@ -377,44 +407,40 @@ class SafeBO(BaseOptimizer):
 
     def _near_safe(self, cand: np.ndarray, step: float) -> np.ndarray:
         """Candidates within L-infinity distance ``step`` of an observed safe point."""
-        safe = self._x[self._safe_rows()]
-        near = np.zeros(len(cand), bool)
-        for p in safe:
-            near |= np.abs(cand - p).max(axis=1) <= step
-        return near
+        return within(self._x[self._safe_rows()], cand, step)
 
     def _lipschitz_of(self, metric: str) -> float | None:
         """The assumed Lipschitz constant of ``metric``'s model (None: none assumed)."""
         lip = self.options.lipschitz
+        if isinstance(lip, str):  # "measured"
+            return self.measured_lipschitz.get(metric, DEFAULT_LIPSCHITZ)
         return lip.get(metric) if isinstance(lip, Mapping) else lip
 
     def _lipschitz_safe(self, cand: np.ndarray, safety: list) -> np.ndarray:
         """Candidates an observed safe point certifies under the assumed Lipschitz constants.
 
-        ``safety``: (posterior, bound, constant) of each safety model that has a constant.
+        ``safety``: (targets of every observed row, bound, constant) of each safety model that has a constant.
         """
         rows = np.flatnonzero(self._safe_rows())
         if not safety:
             return np.ones(len(cand), bool)
-        margin = np.min([(b - post.y[rows]) / lip for post, b, lip in safety], axis=0)
-        ok = np.zeros(len(cand), bool)
-        for p, r in zip(self._x[rows], margin):
-            ok |= np.abs(cand - p).max(axis=1) <= r
-        return ok
+        margin = np.min([(b - t[rows]) / lip for t, b, lip in safety], axis=0)
+        return within(self._x[rows], cand, margin)
 
     # ------------------------------------------------------------------ one iteration
     def next_point(self) -> np.ndarray:
         """The next point to evaluate: a certified candidate (or the incumbent again if none is certified)."""
         self.stats["iterations"] += 1
         inc = self._incumbent()
-        cost, models = self._fit()
+        rows = self._window(self._x[inc])
+        cost, models = self._fit(rows)
         cand = self._candidates(self._x[inc], cost)
         safety = [(post, mt.safety_bound) for mt, post in models if mt.safety_bound is not None]
         geo = np.ones(len(cand), bool)
         if self.options.max_step is not None:
             geo &= self._near_safe(cand, self.options.max_step)
         if self.options.lipschitz is not None:
-            lipschitz = [(post, mt.safety_bound, self._lipschitz_of(mt.columns[0].metric)) for mt, post in models
+            lipschitz = [(mt.targets, mt.safety_bound, self._lipschitz_of(mt.columns[0].metric)) for mt, post in models
                          if mt.safety_bound is not None and self._lipschitz_of(mt.columns[0].metric) is not None]
             geo[geo] = self._lipschitz_safe(cand[geo], lipschitz)
         excluded, cand = cand[~geo], cand[geo]
@@ -449,7 +475,7 @@ class SafeBO(BaseOptimizer):
         feas = self._feasible_rows()
         if feas.any():
             mu, var = cost.predict(cand[idx])
-            best = float(cost.y[feas].min())
+            best = float(cost.y[feas[rows]].min())  # the incumbent, feasible, is in every window
             acq = acq + log_expected_improvement(mu, np.sqrt(var + cost.noise_var), best)
         i = int(idx[int(np.argmax(acq))])
         self.last_certificate = float(margin[i])

@@ -6,12 +6,15 @@ guarantees are in docs/decisions/safe-bo.md):
 * the *transform* a told column's model sees (:meth:`tuners.gp.columns.Column.to_model`):
   ``log(1 + metric)`` for a ``<=`` bound on a non-negative metric (an overshoot spans 0 to
   3,500 % over the attitude boxes, its log a few units), the metric itself otherwise. The
-  transform is strictly increasing, so ``t(metric) <= t(bound)`` is exactly the constraint; columns of one metric share one model (the specification's
-  ``overshoot<=10`` and the envelope's ``overshoot<=50``).
+  transform is strictly increasing, so ``t(metric) <= t(bound)`` is exactly the constraint;
+  columns of one metric share one model (the specification's ``overshoot<=10`` and the
+  envelope's ``overshoot<=50``).
 * :func:`metric_targets` - the transformed values of a metric's model, a crash, a NaN and +inf
   (an unmeasured metric) all set to a cap above every bound: unsafe data, never dropped.
 * :func:`fit_metric` - the GP of one metric: a constant prior mean at its tightest safety bound
   (an unexplored point is as likely unsafe as safe), MAP hyperparameters, no standardisation.
+* :func:`within` - the candidates within an L-infinity radius of some point (the step and the
+  Lipschitz rules); :func:`data_window` - the rows the GPs see in high dimension.
 * :func:`expansion_counts` - per candidate expander, how many uncertified candidates an
   optimistic observation there (at its lower confidence bound) would certify: Sui et al. 2015's
   expanders, computed by a rank-one update of every model's posterior.
@@ -29,11 +32,25 @@ from tuners.gp.hyper import Hyper
 from tuners.gp.map_hyper import HyperPrior, fit_map_hyper
 from tuners.gp.posterior import Posterior, matern52
 
-__all__ = ["cap_of", "metric_targets", "fit_metric", "posterior_cov", "expansion_counts"]
+__all__ = ["Metric", "cap_of", "metric_targets", "fit_metric", "posterior_cov", "expansion_counts", "within", "data_window"]
 
 #: How far above the highest bound (transformed units) a crash, NaN or +inf is put: e^3 - 1 =
 #: 19 times the bound plus one on the log scale (an overshoot of 1,000 % against 50 %).
 CAP = 3.0
+
+
+class Metric:
+    """The columns of one metric, its model's prior mean and its last hyperparameters."""
+
+    def __init__(self, columns: list[Column]) -> None:
+        self.columns = columns
+        safety = [c.t_bound for c in columns if c.kind == "envelope"]
+        self.safety_bound = min(safety) if safety else None
+        self.prior_mean = self.safety_bound if safety else min(c.t_bound for c in columns)
+        self.spec_bounds = [c.t_bound for c in columns if c.kind == "specification"]
+        self.hyper: Hyper | None = None
+        #: the model's targets of every observed row (the last fit's)
+        self.targets: np.ndarray = np.empty(0)
 
 
 def cap_of(columns: Sequence[Column]) -> float:
@@ -122,3 +139,33 @@ def expansion_counts(
         var_new = np.maximum(var_z[None, :] - cov * cov / denom, 0.0)
         ok &= mu_new + beta * np.sqrt(var_new) <= bound
     return ok.sum(axis=1)
+
+
+def within(points: np.ndarray, cand: np.ndarray, radius: float | np.ndarray) -> np.ndarray:
+    """True for each candidate within L-infinity distance ``radius`` (one, or one per point) of some point.
+
+    Parameters
+    ----------
+    points : ndarray, shape (k, d)
+    cand : ndarray, shape (n, d)
+    radius : float or ndarray of shape (k,)
+        Unit-cube widths; a negative radius admits nothing.
+    """
+    r = np.broadcast_to(np.asarray(radius, dtype=float), (len(points),))
+    ok = np.zeros(len(cand), bool)
+    for p, rp in zip(points, r):
+        ok |= np.abs(cand - p).max(axis=1) <= rp
+    return ok
+
+
+def data_window(x: np.ndarray, center: np.ndarray, unsafe: np.ndarray, window: int, recent: int) -> np.ndarray:
+    """The rows a windowed GP sees: the ``window`` nearest ``center`` (L-infinity), the ``recent`` newest, every unsafe one.
+
+    Every row while there are at most ``window + recent``. A candidate far from the window's data
+    is at the prior, so dropping rows never certifies more where they were (the unsafe ones are kept).
+    """
+    n = len(x)
+    if n <= window + recent:
+        return np.arange(n)
+    near = np.argsort(np.abs(x - center).max(axis=1), kind="stable")[:window]
+    return np.union1d(np.union1d(near, np.flatnonzero(unsafe)), np.arange(n - recent, n))
