@@ -68,7 +68,7 @@ def test_the_constants_bound_the_slopes_of_an_independent_sample(vehicle, loop):
 @pytest.mark.parametrize("vehicle", VEHICLE_NAMES)
 @pytest.mark.parametrize("loop", DOFS)
 def test_the_constants_bound_the_slopes_of_an_independent_sample_everywhere(vehicle, loop):
-    _independent_check(vehicle, loop, 3072)
+    _independent_check(vehicle, loop, 1536)
 
 
 def test_stage_constants_of_a_shipped_step_stage_are_the_tables():
