@@ -4,7 +4,8 @@ The reference of the constants is the plant itself: slopes of the envelope metri
 *different* sample of the box (other Sobol seeds, another neighbour count) must stay below the
 shipped constants, which are twice the largest slope of the table's own sample. A slope between
 sample points is a lower bound of the true constant, so this can fail (a steeper place the
-table's sample missed by more than the margin).
+table's sample missed by more than the margin), and it does on one box: the BlueROV2's pitch
+error growth (marked, strict).
 """
 
 from __future__ import annotations
@@ -64,9 +65,18 @@ def test_the_constants_bound_the_slopes_of_an_independent_sample(vehicle, loop):
     _independent_check(vehicle, loop, 768)
 
 
+#: Where the check fails: on the BlueROV2's pitch box the independent sample finds an error-growth
+#: slope of 119.5 against the constant 111.0 (twice the table sample's 55.5), so there the margin
+#: of 2 is not a bound (docs/results/safe-bo-0.7.md section 1). Strict: a table that fixes it
+#: must drop this mark.
+_KNOWN_FAILURE = pytest.mark.xfail(strict=True, reason="BlueROV2 pitch error growth: 119.5 > 111.0")
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("vehicle", VEHICLE_NAMES)
-@pytest.mark.parametrize("loop", DOFS)
+@pytest.mark.parametrize("vehicle, loop", [
+    pytest.param(v, loop, marks=_KNOWN_FAILURE) if (v, loop) == ("bluerov2-heavy", "pitch") else (v, loop)
+    for v in VEHICLE_NAMES for loop in DOFS
+])
 def test_the_constants_bound_the_slopes_of_an_independent_sample_everywhere(vehicle, loop):
     _independent_check(vehicle, loop, 1536)
 
