@@ -25,7 +25,6 @@ restrict it. The command and the provenance (versions, CPU, BLAS) are recorded i
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -34,6 +33,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 from scipy.stats import qmc
 
+from benchmarks.studies.shipped_table import recorded_command, write_table
 from tuners.constraints import told_constraints
 from tuners.gp.columns import parse_columns
 from tuners.gp.lipschitz import TABLE_PATH
@@ -128,31 +128,17 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"--margin must be at least 1 (a measured slope is a lower bound); got {a.margin}")
     table = measure(vehicles, loops, margin=a.margin, n_box=a.n_box, n_corner=a.n_corner, corner=a.corner,
                     neighbours=a.neighbours, seed=a.seed)
-    args = [x for x in (argv if argv is not None else sys.argv[1:])]
-    drop = {"--out"}
-    kept, skip = [], False
-    for x in args:
-        if skip:
-            skip = False
-            continue
-        if x in drop:
-            skip = True
-            continue
-        if not any(x.startswith(f"{k}=") for k in drop):
-            kept.append(x)
     data = {
         "description": "Lipschitz constants of the envelope metrics of the step stages (safe-bo's transform), "
                        "per vehicle and loop, per width of the vehicle's search box (L-infinity)",
-        "command": " ".join(["python -m benchmarks.studies.lipschitz_table", *kept]),
+        "command": recorded_command("benchmarks.studies.lipschitz_table", sys.argv[1:] if argv is None else argv),
         "settings": {"n_box": a.n_box, "n_corner": a.n_corner, "corner": a.corner, "neighbours": a.neighbours,
                      "margin": a.margin, "seed": a.seed},
         "provenance": run_provenance(),
         "vehicles": table,
     }
     out = Path(a.out) if a.out else TABLE_PATH
-    tmp = out.with_suffix(out.suffix + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n", encoding="utf-8")
-    tmp.replace(out)
+    write_table(out, data)
     print(out)
     return 0
 

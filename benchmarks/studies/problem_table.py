@@ -28,8 +28,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import shlex
 import sys
 import time
 from dataclasses import dataclass, replace
@@ -38,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from benchmarks.studies.shipped_table import recorded_command, write_table
 from tuners.loop import run_stage
 from tuners.plans.catalogue import ROBUST_SUFFIX
 from tuners.problems import INSTANCES, get, instance_ids
@@ -169,25 +168,6 @@ def markdown(table: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def _without_out(args: list[str]) -> list[str]:
-    """The arguments without ``--out PATH``: a table records what measured it, not where this machine kept it."""
-    out, skip = [], False
-    for a in args:
-        if skip:
-            skip = False
-        elif a == "--out":
-            skip = True
-        elif not a.startswith("--out="):
-            out.append(a)
-    return out
-
-
-def _write(path: Path, data: dict[str, Any]) -> None:
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n", encoding="utf-8")
-    os.replace(tmp, path)  # a kill mid-write leaves the old table whole
-
-
 def main(argv: list[str] | None = None) -> None:
     """The command line."""
     ap = argparse.ArgumentParser(prog="python -m benchmarks.studies.problem_table", description=__doc__.split("\n")[0])
@@ -211,12 +191,12 @@ def main(argv: list[str] | None = None) -> None:
     if args.markdown:
         print(markdown(table))
         return
-    command = "python -m benchmarks.studies.problem_table " + shlex.join(_without_out(sys.argv[1:] if argv is None else argv))
+    command = recorded_command("benchmarks.studies.problem_table", sys.argv[1:] if argv is None else argv)
     data["timing_provenance"] = run_provenance()
     optimizers = [o for o in args.optimizers.split(",") if o]
     if args.cross:
         _cross(table, instance_ids(args.instances), command)
-        _write(args.out, data)
+        write_table(args.out, data)
         return
     for iid in instance_ids(args.instances):
         inst = get(iid)
@@ -231,7 +211,7 @@ def main(argv: list[str] | None = None) -> None:
             twin = table.get(twin_id, {}).get("best_known") if inst.robust else None
             others = [] if twin is None else [_source(twin_id, twin)]
             _merge(row, best_of_runs(iid, optimizers, args.seeds, budget, others), command)
-        _write(args.out, data)
+        write_table(args.out, data)
         best = row.get("best_known")
         print(f"{iid}: {row['ms_per_evaluation']:.2f} ms, best {math.nan if best is None else best['value']:.4f}", flush=True)
 
