@@ -403,9 +403,9 @@ class SitlSession:
         w = np.asarray(task.distance_weights, dtype=float)
         off = self.bridge.config.depth_offset_m
         self._prepare(values, _GUIDED)
-        self._position(wp[0, 0], wp[0, 1], wp[0, 2] + off, wp[0, 5])()
         self.wait_sim(settle_s)
         t0 = self.bridge.time_s
+        self._at(t0, self._position(wp[0, 0], wp[0, 1], wp[0, 2] + off, wp[0, 5]))  # the first leg starts at release
         state = {"i": 0, "done": None}
         refs: list[int] = []
         y = np.zeros(6)

@@ -51,8 +51,13 @@ from uuv_envs.kernel.ardusub_layout import (
     A_VELXY,
     A_VELZ,
     A_WPNAV_ACCEL,
+    A_WPNAV_ACCEL_Z,
     A_WPNAV_SPEED,
+    A_WPNAV_SPEED_DN,
+    A_WPNAV_SPEED_UP,
+    AS_ACC_D,
     AS_ACC_F,
+    AS_ACC_T_XY,
     AS_ACCZ,
     AS_ANG_VEL_T,
     AS_EULER_RATE_T,
@@ -73,8 +78,11 @@ from uuv_envs.kernel.ardusub_layout import (
     AS_STARTED,
     AS_THR_F,
     AS_THR_IN,
+    AS_VEL_D,
+    AS_VEL_T_XY,
     AS_VELXY,
     AS_VELZ,
+    AS_WP_REACHED,
     PID_INTEG,
     PID_N,
     PID_RESET,
@@ -85,6 +93,7 @@ from uuv_envs.kernel.ardusub_layout import (
     R_N,
     R_P,
 )
+from uuv_envs.kernel.ardusub_wpnav import wpnav_advance, wpnav_reset, wpnav_set_destination, wpnav_stopping_point
 from uuv_envs.kernel.ardusub_parts import (
     GRAVITY,
     ac_pid,
@@ -246,27 +255,26 @@ def _attitude(s, a, q0, q1, q2, q3, gyro_z, des_phi, des_theta, des_psi, dt):
 
 
 @nb.njit(**CALLED)
-def _depth(s, a, z, vz, accel_up, dt, now_ms):
-    """``AC_PosControl::update_U_controller`` to the target depth ``s[AS_POS_T + 2]``, no desired climb.
+def _depth(s, a, z, vz, accel_up, dt, now_ms, up, dn, acc):
+    """``AC_PosControl::update_U_controller`` to the target depth ``s[AS_POS_T + 2]`` with the desired climb as feedforward.
 
-    The throttle goes into ``s[AS_THR_IN]``. A target farther than the P loop's error limit (the
-    inverse square-root controller of the pilot speed and acceleration limits) is moved to that
-    limit and stays there, as in depth hold: a depth setpoint beyond it is not reached.
+    ``up``, ``dn`` (m/s) and ``acc`` (m/s^2) are the mode's vertical limits (depth hold: the pilot's;
+    GUIDED: the waypoint navigator's). The throttle goes into ``s[AS_THR_IN]``. A target farther than
+    the P loop's error limit (the inverse square-root controller of those limits) is moved to that
+    limit; in depth hold it stays there (a depth setpoint beyond it is not reached), in GUIDED the
+    navigator sets the target again every loop.
     """
-    up = a[A_PILOT_SPEED_UP] * 0.01
-    dn = (a[A_PILOT_SPEED_DN] if a[A_PILOT_SPEED_DN] > 0.0 else a[A_PILOT_SPEED_UP]) * 0.01
-    acc = a[A_PILOT_ACCEL_Z] * 0.01
     kp = a[A_POSZ_P]
     err = -s[AS_POS_T + 2] + z  # up is -z
     if kp > 0.0:
         e_min = inv_sqrt_controller(-dn, kp, acc)
         e_max = inv_sqrt_controller(up, kp, acc)
         err = min(e_max, max(e_min, err))
-        s[AS_POS_T + 2] = z - err  # AC_P_1D moves a target beyond its error limit to the limit, for good
-    vel_t = sqrt_controller(err, kp, acc, 0.0)
+        s[AS_POS_T + 2] = z - err  # AC_P_1D moves a target beyond its error limit to the limit
+    vel_t = sqrt_controller(err, kp, acc, 0.0) - s[AS_VEL_D + 2]
     lo = s[AS_LIM_LO] != 0.0
     hi = s[AS_LIM_HI] != 0.0
-    acc_t = pid_basic(s, AS_VELZ, a, A_VELZ, vel_t * 100.0, -vz * 100.0, dt, lo, hi) * 0.01
+    acc_t = pid_basic(s, AS_VELZ, a, A_VELZ, vel_t * 100.0, -vz * 100.0, dt, lo, hi) * 0.01 - s[AS_ACC_D + 2]
     hover = min(0.6875, max(0.125, a[A_THST_HOVER]))
     imax = max(a[A_ACCZ + R_IMAX], hover * 1000.0)
     thr = ac_pid(s, AS_ACCZ, a, A_ACCZ, acc_t * 100.0, accel_up * 100.0, dt, lo or hi, imax, now_ms) * 0.001
@@ -275,45 +283,74 @@ def _depth(s, a, z, vz, accel_up, dt, now_ms):
 
 
 @nb.njit(**CALLED)
-def _horizontal(s, a, xt, yt, x, y, vx, vy, yaw, dt):
-    """``AC_PosControl::update_NE_controller`` to a position target.
+def _limit_accel_xy(vx, vy, ax, ay, amax):
+    """``limit_accel_xy``: bound the acceleration to ``amax``, keeping its part across the desired velocity first."""
+    if not amax > 0.0 or ax * ax + ay * ay <= amax * amax:
+        return ax, ay, False
+    v = math.hypot(vx, vy)
+    if v == 0.0:
+        al = math.hypot(ax, ay)
+        return ax * amax / al, ay * amax / al, True
+    ux = vx / v
+    uy = vy / v
+    along = ux * ax + uy * ay
+    cx = ax - ux * along
+    cy = ay - uy * along
+    cl = math.hypot(cx, cy)
+    if cl > amax:
+        cx *= amax / cl
+        cy *= amax / cl
+        along = 0.0
+    else:
+        lim = math.sqrt(max(0.0, amax * amax - cl * cl))
+        along = min(lim, max(-lim, along))
+    return cx + ux * along, cy + uy * along, True
+
+
+@nb.njit(**CALLED)
+def _horizontal(s, a, x, y, vx, vy, yaw, dt):
+    """``AC_PosControl::update_NE_controller`` to the target ``s[AS_POS_T:]`` with the desired velocity and acceleration as feedforward.
 
     Its lean angles become the forward and lateral inputs (``translate_wpnav_rp``).
     """
     kp = a[A_POSXY_P]
     speed = a[A_WPNAV_SPEED] * 0.01
     acc = a[A_WPNAV_ACCEL] * 0.01
-    ex = xt - x
-    ey = yt - y
+    ex = s[AS_POS_T] - x
+    ey = s[AS_POS_T + 1] - y
     if kp > 0.0:
         emax = inv_sqrt_controller(speed, kp, acc)
         el = math.hypot(ex, ey)
         if emax > 0.0 and el > emax:
             ex *= emax / el
             ey *= emax / el
+            s[AS_POS_T] = x + ex  # AC_P_2D moves the target to its error limit
+            s[AS_POS_T + 1] = y + ey
     el = math.hypot(ex, ey)
-    vtx = 0.0
-    vty = 0.0
+    vtx = s[AS_VEL_D]
+    vty = s[AS_VEL_D + 1]
     if el > 0.0:
         v = sqrt_controller(el, kp, acc, 0.0)
-        vtx = ex * v / el
-        vty = ey * v / el
+        vtx += ex * v / el
+        vty += ey * v / el
+    s[AS_VEL_T_XY] = vtx
+    s[AS_VEL_T_XY + 1] = vty
     ax, ay = pid_2d(s, AS_VELXY, a, A_VELXY, vtx * 100.0, vty * 100.0, vx * 100.0, vy * 100.0, dt, s[AS_LIM_XY], s[AS_LIM_XY + 1])
-    ax *= 0.01
-    ay *= 0.01
+    ax = ax * 0.01 + s[AS_ACC_D]
+    ay = ay * 0.01 + s[AS_ACC_D + 1]
     angle_max_cd = a[A_ANGLE_MAX]
     lean = angle_max_cd * 0.01 * DEG
     if a[A_PSC_ANGLE_MAX] > 0.0:
         lean = min(lean, a[A_PSC_ANGLE_MAX] * DEG)
     amax = GRAVITY * math.tan(lean)
-    s[AS_LIM_XY] = 0.0
-    s[AS_LIM_XY + 1] = 0.0
-    al = math.hypot(ax, ay)
-    if amax > 0.0 and al > amax:
-        s[AS_LIM_XY] = ax
-        s[AS_LIM_XY + 1] = ay
-        ax *= amax / al
-        ay *= amax / al
+    s[AS_LIM_XY] = ax
+    s[AS_LIM_XY + 1] = ay
+    ax, ay, limited = _limit_accel_xy(s[AS_VEL_D], s[AS_VEL_D + 1], ax, ay, amax)
+    if not limited:
+        s[AS_LIM_XY] = 0.0
+        s[AS_LIM_XY + 1] = 0.0
+    s[AS_ACC_T_XY] = ax
+    s[AS_ACC_T_XY + 1] = ay
     cy = math.cos(yaw)
     sy = math.sin(yaw)
     fwd = ax * cy + ay * sy
@@ -325,6 +362,37 @@ def _horizontal(s, a, xt, yt, x, y, vx, vy, yaw, dt):
     fwd_cd = min(angle_max_cd, max(-angle_max_cd, float(int(-pitch / DEG * 100.0))))
     s[AS_LAT] = lat_cd / angle_max_cd
     s[AS_FWD] = fwd_cd / angle_max_cd
+
+
+@nb.njit(**CALLED)
+def _guided_restart(s, a, px, py, pz, vx, vy, vz, accel_up):
+    """``wp_and_spline_init`` on a leg not reached: navigator and position controller restart at the stopping point.
+
+    As ``init_U_controller_stopping_point`` and ``init_NE_controller_stopping_point`` do: the vertical
+    velocity PID's integrator is cleared, the acceleration PID's set to give the present throttle,
+    the horizontal velocity PID's set to the last acceleration target, their filters reset, and the
+    target put at rest at the stopping point.
+    """
+    sx, sy, sz = wpnav_stopping_point(a, px, py, pz, vx, vy, vz)
+    wpnav_reset(s, sx, sy, sz)
+    accz = a[A_WPNAV_ACCEL_Z] * 0.01
+    hover = min(0.6875, max(0.125, a[A_THST_HOVER]))
+    acc_t = min(accz, max(-accz, accel_up))
+    s[AS_VELZ + 2] = 0.0
+    s[AS_VELZ + 3] = 1.0
+    s[AS_ACCZ + PID_RESET] = 1.0
+    s[AS_ACCZ + PID_INTEG] = ((s[AS_THR_IN] - hover) * 1000.0 - a[A_ACCZ + R_P] * (acc_t - accel_up) * 100.0
+                              - a[A_ACCZ_FF] * acc_t * 100.0)
+    ff = a[A_VELXY + 6]
+    s[AS_VELXY + 4] = (s[AS_ACC_T_XY] - s[AS_VEL_T_XY] * ff) * 100.0
+    s[AS_VELXY + 5] = (s[AS_ACC_T_XY + 1] - s[AS_VEL_T_XY + 1] * ff) * 100.0
+    s[AS_VELXY + 6] = 1.0
+    s[AS_POS_T] = sx
+    s[AS_POS_T + 1] = sy
+    s[AS_POS_T + 2] = sz
+    for i in range(3):
+        s[AS_VEL_D + i] = 0.0
+        s[AS_ACC_D + i] = 0.0
 
 
 @nb.njit(**CALLED)
@@ -448,16 +516,32 @@ def ardusub_sample(x, dx, s, a, ref, cmd, n_thr, mix):
     # ---- the mode: attitude targets, then depth, then horizontal position
     _attitude(s, a, q0, q1, q2, q3, g2, ref[3] * DEG, ref[4] * DEG, ref[5] * DEG, dt)
     vz = r20 * u + r21 * v + r22 * w
-    for i in range(3):  # a new position setpoint replaces the target; the controllers then move it
-        if first or ref[i] != s[AS_REF + i]:
-            s[AS_REF + i] = ref[i]
-            s[AS_POS_T + i] = ref[i]
-    _depth(s, a, x[2], vz, -accel_down, dt, now_ms)
     if a[A_HORIZONTAL] != 0.0:
+        # GUIDED: a new setpoint starts a leg of the waypoint navigator, which moves the target along it
         vx = r00 * u + r01 * v + r02 * w
         vy = r10 * u + r11 * v + r12 * w
-        _horizontal(s, a, ref[0], ref[1], x[0], x[1], vx, vy, psi, dt)
+        if first:
+            sx, sy, sz = wpnav_stopping_point(a, x[0], x[1], x[2], vx, vy, vz)
+            wpnav_reset(s, sx, sy, sz)
+        if first or ref[0] != s[AS_REF] or ref[1] != s[AS_REF + 1] or ref[2] != s[AS_REF + 2]:
+            for i in range(3):
+                s[AS_REF + i] = ref[i]
+            if s[AS_WP_REACHED] == 0.0:
+                _guided_restart(s, a, x[0], x[1], x[2], vx, vy, vz, -accel_down)
+            wpnav_set_destination(s, a, ref[0], ref[1], ref[2])
+        wpnav_advance(s, a, x[0], x[1], x[2], vx, vy, vz, dt)
+        _horizontal(s, a, x[0], x[1], vx, vy, psi, dt)
+        _depth(s, a, x[2], vz, -accel_down, dt, now_ms, a[A_WPNAV_SPEED_UP] * 0.01, a[A_WPNAV_SPEED_DN] * 0.01,
+               a[A_WPNAV_ACCEL_Z] * 0.01)
     else:
+        # depth hold: a new depth setpoint replaces the target, which the depth controller's error limit may move
+        for i in range(3):
+            if first or ref[i] != s[AS_REF + i]:
+                s[AS_REF + i] = ref[i]
+                s[AS_POS_T + i] = ref[i]
+        up = a[A_PILOT_SPEED_UP] * 0.01
+        dn = (a[A_PILOT_SPEED_DN] if a[A_PILOT_SPEED_DN] > 0.0 else a[A_PILOT_SPEED_UP]) * 0.01
+        _depth(s, a, x[2], vz, -accel_down, dt, now_ms, up, dn, a[A_PILOT_ACCEL_Z] * 0.01)
         s[AS_FWD] = 0.0
         s[AS_LAT] = 0.0
     return ok

@@ -214,7 +214,7 @@ def test_parameter_reads_both_namings():
 
 def test_slots_are_distinct_and_inside_the_parameter_block():
     idx = [p.index for p in PARAMETERS]
-    assert len(idx) == len(set(idx)) == L.A_N_PARAMS == 89
+    assert len(idx) == len(set(idx)) == L.A_N_PARAMS == 94
     assert set(idx) == set(range(L.A_N_PARAMS))
 
 
