@@ -60,6 +60,9 @@ SESSION_PARAMETERS: dict[str, float] = {
 #: depth target 10 cm below wherever the vehicle is.
 HOME = "-35.363262,149.165237,0,0"
 _ALT_HOLD, _GUIDED, _MANUAL = 2, 4, 19  # ArduSub's mode numbers
+#: Simulated time an episode's vehicle waits disarmed in depth hold before arming, s: AC_PosControl
+#: relaxes the depth integrator with a 0.16 s time constant (POSCONTROL_RELAX_TC).
+RELAX_S = 1.0
 _ATT_MASK = 1 | 2 | 4 | 64  # SET_ATTITUDE_TARGET: body rates and throttle ignored (ALT_HOLD keeps the depth)
 _DEPTH_MASK = 1 | 2 | 8 | 16 | 32 | 64 | 128 | 256 | 1024 | 2048  # SET_POSITION_TARGET_GLOBAL_INT: z only
 _POS_MASK = 8 | 16 | 32 | 64 | 128 | 256 | 2048  # SET_POSITION_TARGET_LOCAL_NED: position and yaw
@@ -170,6 +173,7 @@ class SitlSession:
         self.bridge = JsonBridge(vehicle=config.vehicle, plant=plant, port=config.json_port, depth_offset_m=0.0)
         self._p = pack_plant(self.bridge.plant)
         self._events: list[tuple[float, Callable[[], None]]] = []
+        self._episode_mode = _MANUAL  # the mode the next episode flies in (set by _prepare)
         self._on_frame: Callable[[float, np.ndarray], None] | None = None  # called on every frame out of hold
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -326,10 +330,13 @@ class SitlSession:
                     break
         raise RuntimeError(f"ArduSub SITL did not accept MAVLink command {command}")
 
-    def _mode_and_arm(self, mode: int) -> None:
+    def _mode_and_arm(self, mode: int, relax_s: float = 0.0) -> None:
+        """Enter ``mode``, wait ``relax_s`` s of simulated time disarmed in it, then arm."""
         mav = self._mavutil.mavlink
         self._drain()
         self._command(mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode)
+        if relax_s > 0.0:
+            self.wait_sim(relax_s)
         self._command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1, 21196)
 
     def _attitude(self, roll_deg: float, pitch_deg: float, yaw_deg: float) -> Callable[[], None]:
@@ -356,9 +363,7 @@ class SitlSession:
         m = self.mav
         level = self._attitude(0.0, 0.0, 0.0)
         self._prepare(values, _GUIDED if horizontal else _ALT_HOLD)
-        if horizontal:
-            self._position(0.0, 0.0, depth_offset_m)()
-        else:
+        if not horizontal:
             level()
         self.wait_sim(settle_s)
         t0 = self.bridge.time_s
@@ -448,24 +453,53 @@ class SitlSession:
         return flight
 
     def _prepare(self, values: Mapping[str, float], mode: int) -> None:
-        """Before an episode: the vehicle held at rest, the last episode's mode left, ``values`` set, ``mode`` armed."""
+        """Before an episode: the vehicle held at rest, the last episode's mode left, ``values`` set, armed in ALT_HOLD.
+
+        Depth hold, disarmed, relaxes its depth integrator to the hover throttle (time constant
+        0.16 s; :data:`RELAX_S` leaves 0.2 % of the last episode's), so the episode's controllers
+        start from rest with the hover throttle, as the emulation's do. A
+        GUIDED episode enters GUIDED only at release (:meth:`_release`): GUIDED re-initialises its
+        depth controller from the attitude controller's throttle, which is zero while disarmed,
+        and entered before arming it started every episode from zero throttle and, held, wound
+        its integrators up against the hold (to full vertical thrust after a few episodes).
+        """
         self.bridge.hold(True)
         self._disarm()  # the last episode's targets and integrators go with its mode
         self.bridge.set_state(self._rest())
         self.set_parameters({parameter(k).name: v for k, v in values.items()})
-        self._mode_and_arm(mode)
+        self._mode_and_arm(_ALT_HOLD, relax_s=RELAX_S)
+        self._episode_mode = mode
 
     def _release(self) -> None:
-        """Start an episode: the vehicle at rest, recorded, free."""
+        """Start an episode: the vehicle at rest, recorded, free, and the episode's mode (if not depth hold) entered at this frame."""
+        m = self.mav
+        mav = self._mavutil.mavlink
+        mode = self._episode_mode
+
+        def enter() -> None:
+            m.mav.command_long_send(m.target_system, m.target_component, mav.MAV_CMD_DO_SET_MODE, 0,
+                                    mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode, 0, 0, 0, 0, 0)
+
+        if mode != _ALT_HOLD:
+            with self._lock:  # before any setpoint of the same frame
+                self._events.insert(0, (self.bridge.time_s, enter))
         self.bridge.set_state(self._rest())
         self.bridge.record(True)
         self.bridge.hold(False)
 
     def _finish(self) -> Trail:
-        """End an episode: the vehicle held, the frame hook and the recording stopped; the episode's trail."""
+        """End an episode: the vehicle held, the frame hook and the recording stopped; the episode's trail.
+
+        Raises RuntimeError if ArduSub did not fly the episode in its mode.
+        """
         self.bridge.hold(True)
         self._on_frame = None
         self.bridge.record(False)
+        self._drain()
+        hb = self.mav.recv_match(type="HEARTBEAT", blocking=True, timeout=5.0)
+        if hb is None or hb.custom_mode != self._episode_mode:
+            raise RuntimeError(f"ArduSub SITL did not enter mode {self._episode_mode} for the episode "
+                               f"(heartbeat: {None if hb is None else hb.custom_mode})")
         return self.bridge.trail()
 
     def _position(self, x: float, y: float, z: float, yaw_deg: float = 0.0) -> Callable[[], None]:
