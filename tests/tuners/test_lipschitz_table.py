@@ -60,7 +60,9 @@ def _independent_check(vehicle: str, loop: str, n: int) -> None:
         assert rec["max_slope"] <= shipped[metric]["constant"], (vehicle, loop, metric, rec["max_slope"])
 
 
-@pytest.mark.parametrize("vehicle, loop", [("vita1", "roll"), ("vita1", "x")])
+# one loop in the quick subset (x, the cheaper one); roll, 5-12 s, in the full suite, which also checks
+# every loop on a sample twice this size (below)
+@pytest.mark.parametrize("vehicle, loop", [pytest.param("vita1", "roll", marks=pytest.mark.slow), ("vita1", "x")])
 def test_the_constants_bound_the_slopes_of_an_independent_sample(vehicle, loop):
     _independent_check(vehicle, loop, 768)
 

@@ -277,15 +277,16 @@ def _ball_run(seed: int, budget: int, **options):
     return pts, safety(pts), f(pts)
 
 
-def test_in_18_d_it_leaves_the_seed_along_lines_and_stays_safe():
+# seed 0 in the quick subset; seed 1 (another 2-3 s of the same checks) in the full suite
+@pytest.mark.parametrize("seed", [0, pytest.param(1, marks=pytest.mark.slow)])
+def test_in_18_d_it_leaves_the_seed_along_lines_and_stays_safe(seed):
     """With the trust region alone (``n_lines=0``) every ask after the seed repeats it; the lines move it, safely."""
-    for seed in range(2):
-        pts, safe, f = _ball_run(seed, 40, n_lines=0)
-        assert len(np.unique(pts.round(12), axis=0)) == 1  # stuck at the seed: nothing certified
-        pts, safe, f = _ball_run(seed, 40)
-        assert np.all(safe <= 0.0)
-        assert len(np.unique(pts.round(12), axis=0)) > 20
-        assert f.min() < f[0] - 0.05  # towards the cost's minimum, inside the ball
+    pts, safe, f = _ball_run(seed, 40, n_lines=0)
+    assert len(np.unique(pts.round(12), axis=0)) == 1  # stuck at the seed: nothing certified
+    pts, safe, f = _ball_run(seed, 40)
+    assert np.all(safe <= 0.0)
+    assert len(np.unique(pts.round(12), axis=0)) > 20
+    assert f.min() < f[0] - 0.05  # towards the cost's minimum, inside the ball
 
 
 def test_line_candidates_lie_on_lines_at_the_geometric_distances():

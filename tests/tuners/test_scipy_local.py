@@ -255,7 +255,9 @@ def test_reaches_the_optimum_of_a_shifted_sphere(method, budget):
     # Rosenbrock's curved valley, measured (seeds 0-2): within 1e-3 of (0.75, 0.75) after 121, 56,
     # 108 (Nelder-Mead), 434, 214, 179 (Powell) and 85, 102, 85 (COBYQA) evaluations. (COBYLA,
     # excluded, is still 0.1 to 0.2 away after 600.)
-    [("Nelder-Mead", 250, 1e-3), ("Powell", 600, 1e-3), ("COBYQA", 200, 1e-3)],
+    # COBYQA, 3-10 s here (600 evaluations of its own model), runs in the full suite; the quick subset
+    # keeps its convergence on the shifted sphere above
+    [("Nelder-Mead", 250, 1e-3), ("Powell", 600, 1e-3), pytest.param("COBYQA", 200, 1e-3, marks=pytest.mark.slow)],
 )
 def test_reaches_the_optimum_of_rosenbrock(method, budget, tol):
     for seed in range(3):

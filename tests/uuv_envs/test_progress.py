@@ -28,6 +28,9 @@ def _both(gains: np.ndarray, task: SquareTask = TASK, plant: PlantConfig | None 
     return b, cost, log_cost
 
 
+# about 9-16 s (120 square episodes, 60 of them on the 300 s cap): the quick subset keeps the same
+# property through test_random_gains_completed_rows_are_the_papers_and_the_rest_lie_above
+@pytest.mark.slow
 def test_completed_squares_keep_the_papers_cost_bit_for_bit(square_run):
     # the recorded simultaneous run (the original model's gains, many of which complete) and the
     # manual gains on the 300 s closing cap (completes at 158.9 s in the paper)
