@@ -310,6 +310,15 @@ def simulate(
     return run_problem(g, prob, record_trail=bool(record_trail), noise_seed=_check_seed(noise_seed, "simulate"))
 
 
+def _read_only(a: np.ndarray) -> np.ndarray:
+    """``a`` itself if it is read-only, else a read-only view of it (no copy)."""
+    if not a.flags.writeable:
+        return a
+    v = a.view()
+    v.setflags(write=False)
+    return v
+
+
 def run_problem_batch(
     gains: np.ndarray, prob: Problem, plants: np.ndarray | None = None, seeds: np.ndarray | None = None
 ) -> EpisodeBatch:
@@ -325,6 +334,10 @@ def run_problem_batch(
     kernel = K.run_batch_measured if measured else K.run_batch
     plants = prob.packed_plant if plants is None else plants
     seeds = np.zeros(1, dtype=np.int64) if seeds is None else seeds
+    # the kernel's inputs always as read-only views: numba types a read-only array apart from a
+    # writable one, and a writable plants array from a scenario set once compiled every episode
+    # kernel a second time (80-130 s each, cold), beside the read-only problem plant's
+    gains, plants, seeds = _read_only(gains), _read_only(plants), _read_only(seeds)
     out = np.zeros((m, L.O_SIZE))
     switch = np.zeros((m, prob.waypoints.shape[0]))
 

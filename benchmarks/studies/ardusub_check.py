@@ -144,36 +144,43 @@ def replay(flight, dof: str, amplitude: float, values: dict[str, float]) -> dict
 def fly_sitl(binary: str, sets: dict[str, dict[str, float]], repeats: int, speedup: float) -> dict:
     """SITL costs of each named parameter set: ``repeats`` flights of every step and of the square.
 
-    Beside each step flight's cost: its trajectory's deviation from the emulation's
-    (:func:`deviation`), and from the first SITL flight of the same episode (SITL against itself).
+    Each flight has a SITL of its own, booted for it: ArduSub's bottom detector counts the loops
+    in which the vehicle is vertically still with the throttle at its lower limit (every arming's
+    spool-up, held, adds 0.5 s) and resets the count only when its verdict changes, so within one
+    SITL the n-th episode could start "on the bottom" (depth target 10 cm up) because of the
+    episodes before it. Beside each step flight's cost: its trajectory's deviation from the
+    emulation's (:func:`deviation`), and from the first SITL flight of the same episode (SITL
+    against itself).
     """
     from uuv_envs.ardusub.sitl import SitlConfig, SitlSession
 
+    config = SitlConfig(binary=binary, speedup=speedup)
     out: dict[str, dict[str, list[float]]] = {}
-    with SitlSession(SitlConfig(binary=binary, speedup=speedup)) as session:
-        for name, values in sets.items():
-            costs: dict[str, list] = {}
-            first: dict[str, np.ndarray] = {}
-            for _ in range(repeats):
-                for dof, amp in STEPS:
+    for name, values in sets.items():
+        costs: dict[str, list] = {}
+        first: dict[str, np.ndarray] = {}
+        for _ in range(repeats):
+            for dof, amp in STEPS:
+                with SitlSession(config) as session:
                     t0 = time.perf_counter()
                     flight = session.fly_step(dof, amp, values)
                     costs.setdefault("step_wall_s", []).append(time.perf_counter() - t0)
-                    costs.setdefault(dof, []).append(flight.cost)
-                    emu = emulated_trail(dof, values)
-                    costs.setdefault(f"{dof}_vs_emulation", []).append(deviation(flight.outputs, emu, dof))
-                    if dof not in first:
-                        costs.setdefault(f"{dof}_replay", []).append(replay(flight, dof, amp, values))
-                    if dof in first:
-                        costs.setdefault(f"{dof}_vs_sitl", []).append(deviation(flight.outputs, first[dof], dof))
-                    else:
-                        first[dof] = flight.outputs
+                costs.setdefault(dof, []).append(flight.cost)
+                emu = emulated_trail(dof, values)
+                costs.setdefault(f"{dof}_vs_emulation", []).append(deviation(flight.outputs, emu, dof))
+                if dof not in first:
+                    costs.setdefault(f"{dof}_replay", []).append(replay(flight, dof, amp, values))
+                if dof in first:
+                    costs.setdefault(f"{dof}_vs_sitl", []).append(deviation(flight.outputs, first[dof], dof))
+                else:
+                    first[dof] = flight.outputs
+            with SitlSession(config) as session:
                 t0 = time.perf_counter()
                 flight = session.fly_square(values)
                 costs.setdefault("square_wall_s", []).append(time.perf_counter() - t0)
-                costs.setdefault("square", []).append(flight.cost)
-                costs.setdefault("square_completion_s", []).append(flight.completion_time_s)
-            out[name] = costs
+            costs.setdefault("square", []).append(flight.cost)
+            costs.setdefault("square_completion_s", []).append(flight.completion_time_s)
+        out[name] = costs
     return out
 
 

@@ -128,3 +128,42 @@ def test_depth_step_of_the_defaults_in_sitl_matches_the_emulation():
     with SitlSession(SitlConfig(binary=SITL_BINARY, speedup=10.0)) as session:
         flight = session.fly_step("z", env.task.amplitude, {})
     assert flight.cost == pytest.approx(emulated, rel=0.05)
+
+
+#: A tuned set of the 0.8.1 grid (ardusub-staged, TPE, seed 2: the best closing square), whose x step
+#: settles (the defaults' pitch limit cycle makes their x step's tail differ from flight to flight).
+TUNED_SET = {
+    "ATC_RAT_RLL_P": 0.23364885479917494, "ATC_RAT_RLL_I": 0.1631785501761385, "ATC_RAT_RLL_D": 0.019969886084538483,
+    "ATC_RAT_PIT_P": 0.23778864106808534, "ATC_RAT_PIT_I": 0.48490764675848547, "ATC_RAT_PIT_D": 0.019540185783685583,
+    "ATC_RAT_YAW_P": 0.49788362162320704, "ATC_RAT_YAW_I": 0.008586863445856774, "ATC_RAT_YAW_D": 0.01995505530269942,
+    "ATC_ANG_RLL_P": 5.705188432513985, "ATC_ANG_PIT_P": 5.893805453430412, "ATC_ANG_YAW_P": 5.994058197776568,
+    "PSC_POSZ_P": 1.003256511316828, "PSC_VELZ_P": 4.425652946630251, "PSC_ACCZ_P": 0.5309575728985269,
+    "PSC_ACCZ_I": 1.6415564814948336, "PSC_ACCZ_D": 0.2970387985439322, "PSC_POSXY_P": 1.9963946433661268,
+    "PSC_VELXY_P": 5.999312972833171, "PSC_VELXY_I": 0.9817571821254135, "PSC_VELXY_D": 0.9517918086847407,
+}
+
+
+@pytest.mark.slow
+@pytest.mark.sitl
+@pytest.mark.skipif(SITL_BINARY is None, reason="set UUV_ARDUSUB_SITL to an ardusub SITL binary")
+def test_x_step_in_sitl_repeats_itself_and_matches_the_emulation():
+    """GUIDED: the planner's S-curve emulated, and each SITL episode starting afresh.
+
+    Measured (docs/results/ardusub-0.8.1.md section 3): this set's x step costs 10.60-10.66 in SITL
+    over eight flights, in one session or in fresh ones, the emulation 10.74 (0.8-1.3 % apart).
+    Before GUIDED was entered at release, a session's second flight cost 11 % more than its first
+    (the depth integrator wound up against the hold), and without the planner the emulation put the
+    0.8.0 grid's best x step at 8.00 against SITL's 11.8. The bounds: 2 % between two flights of one
+    session, 4 % from the emulation.
+    """
+    pytest.importorskip("pymavlink")
+    from uuv_envs.ardusub.sitl import SitlSession
+
+    env = gym.make("UUVStep-x", vehicle="bluerov2-heavy", controller="ardusub").unwrapped
+    env.reset()
+    full = np.array([TUNED_SET.get(n, v) for n, v in zip(TUNED, env.base_gains)])
+    emulated = float(env.cost_function(full[None, :]).cost[0])
+    with SitlSession(SitlConfig(binary=SITL_BINARY, speedup=10.0)) as session:
+        costs = [session.fly_step("x", env.task.amplitude, TUNED_SET).cost for _ in range(2)]
+    assert costs[1] == pytest.approx(costs[0], rel=0.02)
+    assert costs[0] == pytest.approx(emulated, rel=0.04)
