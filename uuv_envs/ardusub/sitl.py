@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from uuv_envs.ardusub.flight_cost import measured_outputs, path_log_cost, step_iae
 from uuv_envs.ardusub.json_bridge import JsonBridge, Trail
 from uuv_envs.ardusub.parameters import parameter
 from uuv_envs.ardusub.space import SITL_DEFAULTS
@@ -66,46 +67,6 @@ RELAX_S = 1.0
 _ATT_MASK = 1 | 2 | 4 | 64  # SET_ATTITUDE_TARGET: body rates and throttle ignored (ALT_HOLD keeps the depth)
 _DEPTH_MASK = 1 | 2 | 8 | 16 | 32 | 64 | 128 | 256 | 1024 | 2048  # SET_POSITION_TARGET_GLOBAL_INT: z only
 _POS_MASK = 8 | 16 | 32 | 64 | 128 | 256 | 2048  # SET_POSITION_TARGET_LOCAL_NED: position and yaw
-
-
-def measured_outputs(states: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """The outputs ``[x, y, z (m), roll, pitch, yaw (deg)]`` of plant states (k, 13 + n), as the episodes measure them."""
-    y = np.zeros((states.shape[0], 6))
-    dy = np.zeros(6)
-    for i in range(states.shape[0]):
-        outputs(states[i], p, y[i], dy)
-    return y
-
-
-def step_iae(t: np.ndarray, y: np.ndarray, amplitude: float, t_step_s: float) -> float:
-    """The step task's IAE of one output ``y`` sampled at times ``t`` (s): trapezoids of ``|r - y|``.
-
-    The reference is 0 before ``t_step_s`` and ``amplitude`` from it; on each interval the
-    trapezoid uses the reference of the interval (its one-sided limits at the step), as the
-    episodes do (docs/model.md section 4.1).
-    """
-    t = np.asarray(t, dtype=float)
-    y = np.asarray(y, dtype=float)
-    if t.ndim != 1 or t.shape != y.shape or t.size < 2 or np.any(np.diff(t) <= 0):
-        raise ValueError(
-            f"step_iae needs increasing times and outputs of one shape, 2 samples or more. Got {t.shape} and {y.shape}."
-        )
-    ref = np.where(t[:-1] >= t_step_s - 1e-9, amplitude, 0.0)
-    return float(np.sum(0.5 * np.diff(t) * (np.abs(ref - y[:-1]) + np.abs(ref - y[1:]))))
-
-
-def path_log_cost(t: np.ndarray, ref: np.ndarray, y: np.ndarray, weights: np.ndarray) -> float:
-    """ln eTxIAE of a path flight: ln of the trapezoids of ``e^t sum_i w_i |r_i - y_i|`` (docs/model.md section 4.2).
-
-    ``ref[k]`` is the waypoint in effect on the interval from sample ``k``; both ends of an
-    interval use it (the one-sided limits at a switch). Summed in log space (no overflow).
-    """
-    t = np.asarray(t, dtype=float)
-    ends = np.stack([y[:-1], y[1:]], axis=1)  # (k - 1, 2, 6): each interval's two ends
-    e = np.sum(np.asarray(weights) * np.abs(np.asarray(ref, dtype=float)[:-1, None, :] - ends), axis=2)
-    with np.errstate(divide="ignore"):
-        logs = np.log(0.5 * np.diff(t))[:, None] + np.stack([t[:-1], t[1:]], axis=1) + np.log(e)
-    return float(np.logaddexp.reduce(logs.ravel()))
 
 
 @dataclass(frozen=True)
@@ -471,7 +432,7 @@ class SitlSession:
         self._episode_mode = mode
 
     def _release(self) -> None:
-        """Start an episode: the vehicle at rest, recorded, free, and the episode's mode (if not depth hold) entered at this frame."""
+        """Start an episode: the vehicle at rest, recorded, free; a GUIDED episode enters GUIDED at this frame."""
         m = self.mav
         mav = self._mavutil.mavlink
         mode = self._episode_mode

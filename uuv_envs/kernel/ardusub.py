@@ -93,7 +93,6 @@ from uuv_envs.kernel.ardusub_layout import (
     R_N,
     R_P,
 )
-from uuv_envs.kernel.ardusub_wpnav import wpnav_advance, wpnav_reset, wpnav_set_destination, wpnav_stopping_point
 from uuv_envs.kernel.ardusub_parts import (
     GRAVITY,
     ac_pid,
@@ -106,6 +105,7 @@ from uuv_envs.kernel.ardusub_parts import (
     pwm_to_thrust,
     sqrt_controller,
 )
+from uuv_envs.kernel.ardusub_wpnav import wpnav_advance, wpnav_reset, wpnav_set_destination, wpnav_stopping_point
 from uuv_envs.kernel.kinematics import rotation
 from uuv_envs.kernel.layout import CALLED
 
@@ -309,7 +309,7 @@ def _limit_accel_xy(vx, vy, ax, ay, amax):
 
 @nb.njit(**CALLED)
 def _horizontal(s, a, x, y, vx, vy, yaw, dt):
-    """``AC_PosControl::update_NE_controller`` to the target ``s[AS_POS_T:]`` with the desired velocity and acceleration as feedforward.
+    """``AC_PosControl::update_NE_controller`` to the target ``s[AS_POS_T:]``, the desired velocity and acceleration fed forward.
 
     Its lean angles become the forward and lateral inputs (``translate_wpnav_rp``).
     """
