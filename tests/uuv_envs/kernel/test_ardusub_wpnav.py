@@ -83,6 +83,19 @@ def _packed(**values: float) -> np.ndarray:
     return ArduSubController(values).pack(get_vehicle("bluerov2-heavy").ardusub, horizontal=True, loop_hz=400.0)
 
 
+def _leg_from_origin(a: np.ndarray, x: float, y: float, z: float) -> np.ndarray:
+    """A navigator state at rest at the origin with a leg planned to ``(x, y, z)`` (NED, m)."""
+    s = np.zeros(L.AS_SIZE)
+    W.wpnav_reset(s, 0.0, 0.0, 0.0)
+    W.wpnav_set_destination(s, a, x, y, z)
+    return s
+
+
+def _leg_end(s: np.ndarray) -> float:
+    """The planned leg's duration, s."""
+    return float(s[L.AS_WP_SEG + (L.SEG_N - 1) * L.SEG_W + L.SEG_T])
+
+
 def test_jerk_and_snap_follow_the_attitude_limits() -> None:
     # ArduSub's defaults: no rate limit, so WPNAV_JERK; snap = J pi / (2 ATC_INPUT_TC) / 2 (cases A-G's 5.236)
     jerk, snap = W.wpnav_jerk_snap(_packed())
@@ -100,24 +113,18 @@ def test_jerk_and_snap_follow_the_attitude_limits() -> None:
 def test_a_destination_plans_the_reference_leg(name: str) -> None:
     """wpnav_set_destination with ArduSub's defaults plans cases A-G (NED: the reference's up is -z)."""
     c = CASES[name]
-    a = _packed()
-    s = np.zeros(L.AS_SIZE)
-    W.wpnav_reset(s, 0.0, 0.0, 0.0)
     dx, dy, dz_up = c["destination_m"]
-    W.wpnav_set_destination(s, a, dx, dy, -dz_up)
+    s = _leg_from_origin(_packed(), dx, dy, -dz_up)
     assert s[L.AS_WP_TRACK] == 1.0 and s[L.AS_WP_REACHED] == 0.0
-    end = s[L.AS_WP_SEG + (L.SEG_N - 1) * L.SEG_W + L.SEG_T]
-    assert end == pytest.approx(c["time_end_s"], abs=1e-5)
+    assert _leg_end(s) == pytest.approx(c["time_end_s"], abs=1e-5)
 
 
 def test_the_target_walks_the_leg_and_the_leg_is_reached() -> None:
     """Flown by a vehicle that sits on its target, the target runs the leg in its own time and ends at rest on the destination."""
     a = _packed()
-    s = np.zeros(L.AS_SIZE)
-    W.wpnav_reset(s, 0.0, 0.0, 0.0)
-    W.wpnav_set_destination(s, a, 3.0, 0.0, 0.0)
+    s = _leg_from_origin(a, 3.0, 0.0, 0.0)
     dt = 1.0 / 400.0
-    end = s[L.AS_WP_SEG + (L.SEG_N - 1) * L.SEG_W + L.SEG_T]
+    end = _leg_end(s)
     k = 0
     while s[L.AS_WP_REACHED] == 0.0 and k < 10000:
         p = s[L.AS_POS_T : L.AS_POS_T + 3].copy()
@@ -132,9 +139,7 @@ def test_the_target_walks_the_leg_and_the_leg_is_reached() -> None:
 
 def test_a_vehicle_that_lags_slows_the_clock() -> None:
     a = _packed()
-    s = np.zeros(L.AS_SIZE)
-    W.wpnav_reset(s, 0.0, 0.0, 0.0)
-    W.wpnav_set_destination(s, a, 3.0, 0.0, 0.0)
+    s = _leg_from_origin(a, 3.0, 0.0, 0.0)
     dt = 1.0 / 400.0
     for _ in range(800):  # a vehicle held at the origin
         W.wpnav_advance(s, a, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, dt)
