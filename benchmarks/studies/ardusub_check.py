@@ -1,4 +1,4 @@
-"""ArduSub's tuned parameters against its defaults, in the emulation and in ArduSub's own SITL (docs/results/ardusub-0.8.md).
+"""ArduSub's tuned parameters against its defaults, in the emulation and in ArduSub's own SITL (docs/results/ardusub-0.8.2.md).
 
 Run ``python -m benchmarks.studies.ardusub_check --records <grid folder> [--binary <ardusub SITL>] --out <file.json>``
 after ``uuv-bench --plans ardusub-staged --optimizers bo,tpe,cmaes --seeds 10``. It
@@ -12,14 +12,18 @@ after ``uuv-bench --plans ardusub-staged --optimizers bo,tpe,cmaes --seeds 10``.
   plant (``--repeats`` flights each of the roll, pitch, yaw, z and x steps and of the square) and
   sets each SITL cost beside the emulation's, each step trajectory's deviation from the emulation's
   and from SITL's own first flight, and the emulated controller replayed on the first flight's
-  states (:func:`replay`: its motor outputs against ArduSub's, frame by frame).
+  states (:func:`replay`: its motor outputs against ArduSub's, frame by frame);
+* judges each SITL step against a tolerance derived from what SITL does that the emulation does
+  not (:func:`sitl_band`): the emulation flown in SITL's conditions (its 1 cm position, its outputs
+  0-2 frames late, its sensor noise) spans a cost range and moves the trajectory by a radius, and
+  SITL's flights are within tolerance if their cost lies in that range and their trajectory within
+  that radius of the emulation's, each widened by SITL's own spread between flights.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import platform
 import time
 from pathlib import Path
 
@@ -27,10 +31,12 @@ import gymnasium as gym
 import numpy as np
 
 import uuv_envs  # noqa: F401  (registers the environments)
+from benchmarks.provenance import provenance
 from tuners.parm_export import export_parm, tuned_parameters
 from tuners.results import PlanResult
 from uuv_envs.ardusub.parameters import FIRMWARE, FIRMWARE_COMMIT, parameter
 from uuv_envs.ardusub.parm import read_parm
+from uuv_envs.ardusub.sitl import SitlConfig
 from uuv_envs.ardusub.space import GROUPS, TUNED
 from uuv_envs.fileio import atomic_write_json
 
@@ -84,15 +90,6 @@ def stage_table(results: list[PlanResult]) -> list[dict]:
 TRANSIENT_S = 1.5  # the window after the step whose trajectories are compared point by point, s
 
 
-def emulated_trail(dof: str, values: dict[str, float]) -> np.ndarray:
-    """The emulation's outputs (k, 6) at the 400 Hz control instants of the step episode of ``dof``."""
-    env = gym.make(f"UUVStep-{dof}", vehicle="bluerov2-heavy", controller="ardusub", record_trail=True).unwrapped
-    env.reset()
-    full = np.array([values.get(n, v) for n, v in zip(TUNED, env.base_gains)])
-    env.step(full[env.slots])
-    return env.last_episode.trail.measurement
-
-
 def deviation(a: np.ndarray, b: np.ndarray, dof: str, t_step_s: float = 1.0, hz: float = 400.0) -> dict[str, float]:
     """Largest |a - b| of the stepped output over the transient window, and the RMS over the episode."""
     i = ("x", "y", "z", "roll", "pitch", "yaw").index(dof)
@@ -141,6 +138,126 @@ def replay(flight, dof: str, amplitude: float, values: dict[str, float]) -> dict
             "pwm_median_us": float(np.median(np.abs(s - e))), "pwm_p95_us": float(np.percentile(np.abs(s - e), 95))}
 
 
+#: SITL's simulated position as ArduSub reads it (ArduPilot SIM_Aircraft.cpp update_position, AP_AHRS_SIM.cpp,
+#: Location.cpp offset_latlng): the altitude in whole centimetres, truncated towards zero, and north and east as
+#: whole 1e-7 degree steps of latitude and longitude, truncated towards zero. LATLON_TO_M is ArduPilot's metres per
+#: 1e-7 degree of latitude; the longitude step is shorter by the cosine of SITL's home latitude.
+LATLON_TO_M = 0.011131884502145034
+_HOME_LAT_DEG = -35.363262
+
+
+def sitl_position(x: float, y: float, z: float, depth_m: float) -> tuple[float, float, float]:
+    """The plant's position (m, NED from the episode's origin) as ArduSub reads it in SITL with ``AHRS_EKF_TYPE 10``.
+
+    The origin is ``depth_m`` below SITL's home at sea level; ArduSub's depth targets start from the depth it read
+    at the origin, so the depth is returned relative to that reading, as the emulation's depth is to its origin.
+    """
+    import math
+
+    east_step = LATLON_TO_M * math.cos(math.radians(_HOME_LAT_DEG))
+    depth_read = math.floor((z + depth_m) * 100.0) / 100.0  # -int32(-(z + depth) * 100) / 100 for a depth > 0
+    return (math.trunc(x / LATLON_TO_M) * LATLON_TO_M, math.trunc(y / east_step) * east_step,
+            depth_read - math.floor(depth_m * 100.0) / 100.0)
+
+
+#: SITL's accelerometer and gyro noise floor (AP_InertialSensor_SITL.cpp: uniform, 0.01 m/s^2 and 0.04 deg/s, on every
+#: sample whatever SIM_ACC1_RND and SIM_GYR1_RND say); the emulation's variant adds it once per 400 Hz frame at full
+#: amplitude, an upper bound on what SITL's faster, averaged samples pass through the INS filters.
+ACCEL_NOISE_MSS, GYRO_NOISE_RADS = 0.01, float(np.radians(0.04))
+
+
+def emulated_in_sitl_conditions(dof: str, amplitude: float, values: dict[str, float], *, depth_m: float | None = 10.005,
+                                output_delay_frames: int = 0, imu_noise_seed: int | None = None,
+                                duration_s: float | None = None) -> tuple[float, np.ndarray]:
+    """The emulation flown as SITL flies it: the bridge's plant frames, the controllers reading what SITL gives them.
+
+    The episode's loop at the controller's 400 Hz: ``ardusub_sample`` on the plant's state, then the plant
+    advanced one frame with the bridge's own ``advance`` (what SITL's vehicle integrates). With ``depth_m``
+    None, no delay and no noise the controllers read the exact state and the step cost is the environment's.
+    Each option adds one thing SITL does and the emulation does not: ``depth_m`` the position as SITL hands it
+    to ArduSub (:func:`sitl_position`), ``output_delay_frames`` the motor outputs applied that many 2.5 ms
+    frames later (SITL's outputs match the emulated law best one to two frames late, docs/results/ardusub-0.8.2.md
+    section 2), ``imu_noise_seed`` SITL's sensor noise floor (:data:`ACCEL_NOISE_MSS`, :data:`GYRO_NOISE_RADS`).
+    Returns the step IAE scored as a SITL flight is (``flight_cost.step_iae``) and the outputs (k, 6) at the frames.
+    """
+    from uuv_envs.ardusub.flight_cost import measured_outputs, step_iae
+    from uuv_envs.ardusub.json_bridge import GRAVITY_MSS
+    from uuv_envs.kernel.ardusub import ardusub_sample
+    from uuv_envs.kernel.ardusub_layout import AS_SIZE
+    from uuv_envs.kernel.integration import generalised_force
+    from uuv_envs.kernel.kinetics import vehicle_derivatives
+    from uuv_envs.kernel.packing import pack_plant
+    from uuv_envs.kernel.stepper import advance
+    from uuv_envs.simulation import DEFAULT_DT
+
+    if isinstance(output_delay_frames, bool) or not isinstance(output_delay_frames, int) or output_delay_frames < 0:
+        raise ValueError(f"The 'output_delay_frames' parameter must be an int >= 0. Got {output_delay_frames!r} instead.")
+    env = gym.make(f"UUVStep-{dof}", vehicle="bluerov2-heavy", controller="ardusub").unwrapped
+    full = np.array([values.get(n, v) for n, v in zip(TUNED, env.base_gains)])
+    a, p = env.cost_function.packing.row(full), pack_plant(env.plant)
+    n_thr = len(env.plant.thrusters.positions_m)
+    hz = 400.0
+    frames = int(round((env.task.duration_s if duration_s is None else duration_s) * hz))
+    x = np.zeros(13 + n_thr)
+    x[3] = 1.0
+    st, cmd, mix = np.zeros(AS_SIZE), np.zeros(n_thr), np.zeros(8)
+    dx, tau, out = np.zeros(x.size), np.zeros(6), np.zeros(6)
+    pending = [np.zeros(n_thr) for _ in range(output_delay_frames)]  # outputs not yet applied, oldest first
+    rng = None if imu_noise_seed is None else np.random.default_rng(imu_noise_seed)
+    idx = ("x", "y", "z", "roll", "pitch", "yaw").index(dof)
+    ref = np.zeros(6)
+    states = [x.copy()]
+    for k in range(frames):
+        generalised_force(p, x[13:], tau)
+        vehicle_derivatives(x, p, tau, dx)
+        ref[idx] = amplitude if k / hz >= env.task.t_step_s - 1e-9 else 0.0
+        seen = x
+        if depth_m is not None or rng is not None:
+            seen = x.copy()
+        if depth_m is not None:
+            seen[0:3] = sitl_position(x[0], x[1], x[2], depth_m)
+        if rng is not None:  # body rates (x[10:13]) and body accelerations (dx[7:10]) as the IMU reads them
+            seen[10:13] += GYRO_NOISE_RADS * rng.uniform(-1.0, 1.0, 3)
+            dx[7:10] += ACCEL_NOISE_MSS * rng.uniform(-1.0, 1.0, 3)
+        ardusub_sample(seen, dx, st, a, ref, cmd, n_thr, mix)
+        if pending:
+            pending.append(cmd.copy())
+            applied = pending.pop(0)
+        else:
+            applied = cmd
+        advance(x, p, applied, 1.0 / hz, DEFAULT_DT, GRAVITY_MSS, out)
+        states.append(x.copy())
+    y = measured_outputs(np.array(states), p)
+    return step_iae(np.arange(frames + 1) / hz, y[:, idx], amplitude, env.task.t_step_s), y
+
+
+#: The variants of the emulation in SITL's conditions whose spread is the tolerance of the SITL check: SITL's
+#: position always, its outputs 0, 1 or 2 frames late, without and with its sensor noise.
+SITL_VARIANTS = tuple((delay, seed) for delay in (0, 1, 2) for seed in (None, 0))
+#: The least margin on a step cost's range in the SITL check: 1 % of the cost, above the largest spread between
+#: three fresh SITL flights of a settled step measured in 0.8.1 and 0.8.2 (0.7 %).
+COST_FLOOR = 0.01
+
+
+def sitl_band(dof: str, amplitude: float, values: dict[str, float], depth_m: float) -> dict:
+    """The tolerance of a step: what SITL's conditions do to the emulation's cost and trajectory.
+
+    Flies the exact emulation and :data:`SITL_VARIANTS`. Returns the variants' costs, the cost range of the
+    exact emulation and the variants, the variants' trajectories of the stepped output, and the radius: the
+    largest distance of a variant's trajectory from the exact one over the transient (:data:`TRANSIENT_S`).
+    """
+    exact_cost, exact = emulated_in_sitl_conditions(dof, amplitude, values, depth_m=None)
+    costs, trails = [], []
+    for delay, seed in SITL_VARIANTS:
+        c, y = emulated_in_sitl_conditions(dof, amplitude, values, depth_m=depth_m, output_delay_frames=delay,
+                                           imu_noise_seed=seed)
+        costs.append(c)
+        trails.append(y)
+    radius = max(deviation(y, exact, dof)["transient_max"] for y in trails)
+    return {"costs": costs, "exact_cost": exact_cost, "low": float(min(costs + [exact_cost])),
+            "high": float(max(costs + [exact_cost])), "exact": exact, "trails": trails, "radius": radius}
+
+
 def fly_sitl(binary: str, sets: dict[str, dict[str, float]], repeats: int, speedup: float) -> dict:
     """SITL costs of each named parameter set: ``repeats`` flights of every step and of the square.
 
@@ -152,13 +269,14 @@ def fly_sitl(binary: str, sets: dict[str, dict[str, float]], repeats: int, speed
     emulation's (:func:`deviation`), and from the first SITL flight of the same episode (SITL
     against itself).
     """
-    from uuv_envs.ardusub.sitl import SitlConfig, SitlSession
+    from uuv_envs.ardusub.sitl import SitlSession
 
     config = SitlConfig(binary=binary, speedup=speedup)
     out: dict[str, dict[str, list[float]]] = {}
     for name, values in sets.items():
         costs: dict[str, list] = {}
-        first: dict[str, np.ndarray] = {}
+        trails: dict[str, list[np.ndarray]] = {}
+        bands = {dof: sitl_band(dof, amp, values, config.depth_m) for dof, amp in STEPS}
         for _ in range(repeats):
             for dof, amp in STEPS:
                 with SitlSession(config) as session:
@@ -166,14 +284,29 @@ def fly_sitl(binary: str, sets: dict[str, dict[str, float]], repeats: int, speed
                     flight = session.fly_step(dof, amp, values)
                     costs.setdefault("step_wall_s", []).append(time.perf_counter() - t0)
                 costs.setdefault(dof, []).append(flight.cost)
-                emu = emulated_trail(dof, values)
-                costs.setdefault(f"{dof}_vs_emulation", []).append(deviation(flight.outputs, emu, dof))
-                if dof not in first:
+                costs.setdefault(f"{dof}_vs_emulation", []).append(deviation(flight.outputs, bands[dof]["exact"], dof))
+                if dof not in trails:
                     costs.setdefault(f"{dof}_replay", []).append(replay(flight, dof, amp, values))
-                if dof in first:
-                    costs.setdefault(f"{dof}_vs_sitl", []).append(deviation(flight.outputs, first[dof], dof))
                 else:
-                    first[dof] = flight.outputs
+                    costs.setdefault(f"{dof}_vs_sitl", []).append(deviation(flight.outputs, trails[dof][0], dof))
+                trails.setdefault(dof, []).append(flight.outputs)
+        for dof, _ in STEPS:  # the tolerance: what SITL's conditions do, widened by SITL's own spread
+            band, flown = bands[dof], costs[dof]
+            spread = max((d["transient_max"] for d in costs.get(f"{dof}_vs_sitl", [])), default=0.0)
+            cost_margin = max(max(flown) - min(flown), COST_FLOOR * float(np.median(flown)))
+            tolerance = band["radius"] + spread
+            devs = [deviation(y, band["exact"], dof)["transient_max"] for y in trails[dof]]
+            costs[f"{dof}_tolerance"] = {
+                "variants": [{"output_delay_frames": d, "imu_noise": s is not None, "cost": c}
+                             for (d, s), c in zip(SITL_VARIANTS, band["costs"])],
+                "cost_low": band["low"], "cost_high": band["high"], "cost_margin": cost_margin,
+                "costs_within": [band["low"] - cost_margin <= c <= band["high"] + cost_margin for c in flown],
+                "radius": band["radius"], "sitl_trajectory_spread": spread, "trajectory_tolerance": tolerance,
+                "deviation_from_emulation": devs, "trajectories_within": [d <= tolerance for d in devs],
+                "deviation_from_nearest_variant": [
+                    min(deviation(y, v, dof)["transient_max"] for v in band["trails"]) for y in trails[dof]],
+            }
+        for _ in range(repeats):
             with SitlSession(config) as session:
                 t0 = time.perf_counter()
                 flight = session.fly_square(values)
@@ -208,9 +341,14 @@ def main(argv: list[str] | None = None) -> int:
     assert loaded == tuned_parameters(best), "the .parm file does not read back to the tuned values"
     ln = best.closing_of("tuned").log_cost
     print(f"best run: {best.optimizer} seed {best.seed}, closing ln eTxIAE {ln:.3f}; wrote {args.parm}")
-    report = {"firmware": FIRMWARE, "commit": FIRMWARE_COMMIT, "cpu": platform.processor() or platform.machine(),
+    report = {"firmware": FIRMWARE, "commit": FIRMWARE_COMMIT, "provenance": provenance(),
               "stages": table, "best": {"optimizer": best.optimizer, "seed": best.seed, "parameters": loaded},
               "emulated": {"defaults": emulated({}), "best": emulated(loaded)}}
+    depth_m = SitlConfig.__dataclass_fields__["depth_m"].default
+    report["emulated_in_sitl_conditions"] = {
+        name: {dof: emulated_in_sitl_conditions(dof, amp, values, depth_m=depth_m)[0] for dof, amp in STEPS}
+        for name, values in (("defaults", {}), ("best", loaded))}
+    print("emulated in SITL's conditions:", json.dumps(report["emulated_in_sitl_conditions"]))
     print("emulated:", json.dumps(report["emulated"]))
     if args.binary is not None:
         report["sitl"] = fly_sitl(args.binary, {"defaults": {}, "best": loaded}, args.repeats, args.speedup)

@@ -19,17 +19,19 @@ The protocol, as ArduPilot's side implements it (ArduPilot libraries/SITL/SIM_JS
   ArduPilot: the bridge starts time and plant again. ArduPilot never skips a number; a jump means frames someone else
   answered (another physics on the port, a bridge reopened on a running SITL): ArduPilot's clock moved only by the
   timestamps it was sent, so the bridge counts the missed frames and integrates one frame.
-* ArduPilot's clock advances by the difference of successive timestamps (one that goes back is a "physics reset":
-  no time passes); a step in (0, 0.1) s also sets its frame rate to the step's inverse (with time sync, the default),
-  then moved by at most 1 Hz per frame towards ``SIM_LOOP_RATE_HZ``: the next packet's ``frame_rate``. The bridge
-  integrates 1/frame_rate s per frame and advances its timestamp as much: the rate settles at ``SIM_LOOP_RATE_HZ``.
+* ArduPilot's clock advances by the difference of successive timestamps times 1e6, truncated to whole microseconds
+  (one that goes back is a "physics reset": no time passes); the bridge adds 0.1 ns per frame so that no difference
+  of doubles truncates a microsecond away (:attr:`JsonBridge.wire_timestamp_s`). A step in (0, 0.1) s also sets
+  its frame rate to the step's inverse (with time sync, the default), then moved by at most 1 Hz per frame towards
+  ``SIM_LOOP_RATE_HZ``: the next packet's ``frame_rate``. The bridge integrates 1/frame_rate s per frame and advances
+  its timestamp as much: the rate settles at ``SIM_LOOP_RATE_HZ``.
 
 >>> import json, struct
 >>> bridge = JsonBridge(vehicle="bluerov2-heavy")
 >>> packet = struct.pack("<HHI16H", MAGIC_16, 400, 0, *[1500] * 16)  # frame 0 at 400 Hz, motors stopped
 >>> reply = json.loads(bridge.handle(packet))
->>> reply["timestamp"], round(reply["position"][2], 3)  # one frame of 1/400 s; 10 m down (depth_offset_m)
-(0.0025, 10.0)
+>>> reply["timestamp"], round(reply["position"][2], 3)  # one frame of 1/400 s (+ 0.1 ns); 10 m down (depth_offset_m)
+(0.0025000001, 10.0)
 """
 
 from __future__ import annotations
@@ -66,6 +68,7 @@ _PACKET, _HEADER = struct.Struct("<HHI16H"), struct.Struct("<HHI")
 # timestamp and position exact (ArduPilot reads them as doubles), the rest to float32's 9 digits (read as floats)
 _LINE = ('\n{"timestamp":%r,"imu":{"gyro":[%.9g,%.9g,%.9g],"accel_body":[%.9g,%.9g,%.9g]},'
          '"position":[%r,%r,%r],"velocity":[%.9g,%.9g,%.9g],"quaternion":[%.9g,%.9g,%.9g,%.9g]}\n')
+_WIRE_MARGIN_S = 1e-10  # added to each frame's timestamp step: ArduPilot truncates the step to whole us (wire_timestamp_s)
 _UNKNOWN, _RATE = "unknown magic (not 18458) or none", "frame_rate 0"
 _WIDE = "32-channel packet (magic 29569): the bridge wires 16 servo channels"
 _LENGTH = "wrong length for a 16-channel packet (not 40 bytes)"
@@ -226,7 +229,7 @@ class JsonBridge:
             self._x[:] = 0.0
             self._x[3] = 1.0
             self._out[:] = 0.0
-            self._t_base, self._k, self._rate = 0.0, 0, 0
+            self._t_base, self._k, self._rate, self._frames = 0.0, 0, 0, 0
             self._last_count: int | None = None
             self._reply: bytes | None = None
 
@@ -254,8 +257,22 @@ class JsonBridge:
 
     @property
     def time_s(self) -> float:
-        """The bridge's clock, s: the last reply's timestamp (0 before the first frame)."""
+        """The bridge's clock, s: the plant's time at the last reply (0 before the first frame)."""
         return self._t_base + self._k / self._rate if self._rate else self._t_base
+
+    @property
+    def wire_timestamp_s(self) -> float:
+        """The last reply's ``timestamp``, s: :attr:`time_s` in whole microseconds, plus 0.1 ns per frame since reset.
+
+        ArduPilot advances its microsecond clock by the timestamps' difference times 1e6, truncated to an
+        integer. Sent as ``k / 400``, the differences of the doubles are 2499.99999... us in 18 % of the
+        frames: ArduPilot's clock lost a microsecond there, and its 400 Hz loop, waiting for 2500 us, skipped
+        such a frame and ran twice in the next one (module docstring). A margin of 0.1 ns per frame, above
+        the doubles' rounding for clocks up to 1e5 s (1.5e-11 s) and far below a microsecond, makes each
+        difference truncate to the whole microseconds the plant advanced; the timestamp runs ahead of the
+        plant's clock by 0.04 us per second of flight at 400 Hz, which nothing in ArduPilot reads.
+        """
+        return round(self.time_s * 1e6) * 1e-6 + self._frames * _WIRE_MARGIN_S
 
     @property
     def held(self) -> bool:
@@ -346,6 +363,7 @@ class JsonBridge:
         if rate != self._rate:  # time as base + k / rate: no error builds up over long flights
             self._t_base, self._k, self._rate = self.time_s, 0, rate
         self._k += 1
+        self._frames += 1
         if self._holding:
             self.stats.held_frames += 1
         else:
@@ -387,7 +405,7 @@ class JsonBridge:
                 2.0 * (a * b + w * c) * u + (1.0 - 2.0 * (a * a + c * c)) * v + 2.0 * (b * c - w * a) * wb,
                 2.0 * (a * c - w * b) * u + 2.0 * (b * c + w * a) * v + (1.0 - 2.0 * (a * a + b * b)) * wb,
             ]
-        values = [self.time_s, *imu, n, e, d + self.config.depth_offset_m, *vel, w, a, b, c]
+        values = [self.wire_timestamp_s, *imu, n, e, d + self.config.depth_offset_m, *vel, w, a, b, c]
         return (_LINE % tuple(values)).encode("ascii")
 
     def open(self) -> JsonBridge:

@@ -48,12 +48,18 @@ __all__ = [
 #: What a session sets besides the controller parameters: the vectored 8-thruster frame with every
 #: motor on its channel (SITL's sub.parm puts a camera mount on channel 8), one physics frame per
 #: 400 Hz loop, the simulator's exact attitude and position instead of the EKF (the emulation reads
-#: the true state), the depth sensor, and no arming checks or failsafes (no pilot, no ground station).
+#: the true state), the depth sensor, an exactly calibrated accelerometer, and no arming checks or
+#: failsafes (no pilot, no ground station). SITL's own defaults "calibrate" both simulated
+#: accelerometers with an offset of 0.001 m/s^2 and a scale of 1.001, which the INS applies to the
+#: exact specific force the bridge sends: at rest the vertical acceleration then reads 1.1 cm/s^2 up,
+#: and depth hold's acceleration PID integrates it (docs/results/ardusub-0.8.2.md section 4).
 SESSION_PARAMETERS: dict[str, float] = {
     "FRAME_CONFIG": 2, "SERVO8_FUNCTION": 40, "SIM_RATE_HZ": 400, "SCHED_LOOP_RATE": 400, "AHRS_EKF_TYPE": 10,
     "BARO_EXT_BUS": 1, "SIM_BARO_RND": 0, "ARMING_CHECK": 0, "FS_GCS_ENABLE": 0, "FS_PILOT_INPUT": 0,
     "FS_LEAK_ENABLE": 0, "FS_EKF_ACTION": 0, "FS_CRASH_CHECK": 0, "FS_PRESS_ENABLE": 0, "FS_TEMP_ENABLE": 0,
     "LOG_DISARMED": 0, "LOG_BACKEND_TYPE": 0,
+    **{f"INS_ACC{i}{kind}_{axis}": value for i in ("", "2") for kind, value in (("OFFS", 0.0), ("SCAL", 1.0))
+       for axis in "XYZ"},
 }
 #: SITL's home: its default place at sea level. SITL's depth sensor reads water pressure from the
 #: altitude above sea level, so a home above it (SITL's default is 584 m) puts a submerged vehicle
@@ -86,8 +92,12 @@ class SitlConfig:
     mavlink_port, json_port : int
         SITL's TCP MAVLink port (instance 0: 5760) and the UDP port its JSON backend sends to (9002).
     depth_m : float
-        How deep the episodes fly, m: the plant's origin is this far below the surface ArduSub
-        booted at (its depth sensor calibrates there), clear of its surface logic.
+        How deep the episodes fly, m (> 0): the plant's origin is this far below the surface
+        ArduSub booted at (its depth sensor calibrates there), clear of its surface logic. SITL
+        keeps the vehicle's altitude in whole centimetres (truncated), so the simulated position
+        ArduSub reads moves in 1 cm steps; the default puts the origin in the middle of a step
+        (10.005 m), and the depth ArduSub reads errs by at most 5 mm either way, not by up to 1 cm
+        one way as at 10.000 m (docs/results/ardusub-0.8.2.md section 4).
     """
 
     binary: str | os.PathLike[str]
@@ -96,7 +106,7 @@ class SitlConfig:
     boot_timeout_s: float = 60.0
     mavlink_port: int = 5760
     json_port: int = 9002
-    depth_m: float = 10.0
+    depth_m: float = 10.005
 
     def __post_init__(self) -> None:
         path = Path(self.binary)
@@ -104,6 +114,7 @@ class SitlConfig:
             raise ValueError(f"The 'binary' of SitlConfig must be an executable ArduSub SITL binary. Got {str(path)!r} instead.")
         check_real(self.speedup, "speedup", "SitlConfig", low=0.0, low_open=True)
         check_real(self.boot_timeout_s, "boot_timeout_s", "SitlConfig", low=0.0, low_open=True)
+        check_real(self.depth_m, "depth_m", "SitlConfig", low=0.0, low_open=True)
 
 
 @dataclass

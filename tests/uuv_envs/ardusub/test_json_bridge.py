@@ -85,7 +85,7 @@ def test_the_first_frame_at_rest_reads_gravity_plus_the_plants_own_acceleration(
     h = 1.0 / RATE
     q = np.array(r1["quaternion"])
     assert np.linalg.norm(q) == pytest.approx(1.0, abs=1e-12)
-    assert r1["timestamp"] == pytest.approx(h, abs=1e-15)
+    assert r1["timestamp"] == pytest.approx(h, abs=2e-10)  # + 0.1 ns (the clock's margin)
     plant_accel = np.array(r2["velocity"]) / (2.0 * h)  # level to 1e-8 rad, so body and NED axes agree
     expected = np.array([0.0, 0.0, -GRAVITY_MSS]) + plant_accel
     # the central difference errs by h^2 |a''| / 6: about 2e-4 of the 3.9 m/s^2 the current gives
@@ -102,12 +102,41 @@ def test_without_a_current_the_vehicle_at_rest_has_no_horizontal_acceleration():
 def test_the_timestamp_advances_by_one_frame_of_the_packets_rate():
     bridge = JsonBridge()
     stamps = [r["timestamp"] for r in fly(bridge, 10)]
-    np.testing.assert_allclose(np.diff(stamps), 1.0 / RATE, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.diff(stamps), 1.0 / RATE, rtol=0, atol=2e-10)  # + 0.1 ns a frame (the margin)
     later = [r["timestamp"] for r in fly(bridge, 5, start=10, rate=1200)]  # ArduPilot moved its rate
-    assert later[0] - stamps[-1] == pytest.approx(1.0 / 1200, abs=1e-12)
-    np.testing.assert_allclose(np.diff(later), 1.0 / 1200, rtol=0, atol=1e-12)
+    assert later[0] - stamps[-1] == pytest.approx(1.0 / 1200, abs=1e-6)  # in whole microseconds: 833 or 834 us
+    np.testing.assert_allclose(np.diff(later), 1.0 / 1200, rtol=0, atol=1e-6)
     assert bridge.time_s == pytest.approx(10 / RATE + 5 / 1200, abs=1e-12)
     assert bridge.stats.frames == bridge.stats.integrated == 15
+
+
+def ardupilot_clock_us(stamps: list[float], start_us: int) -> list[int]:
+    """ArduPilot's microsecond clock fed these timestamps: SIM_JSON.cpp's ``time_now_us += deltat * 1.0e6`` on a
+    uint64, i.e. the double sum truncated to an integer each frame (a step that goes back adds nothing)."""
+    clock, last, out = start_us, 0.0, []
+    for t in stamps:
+        deltat = t - last if t >= last else 0.0
+        clock = int(float(clock) + deltat * 1.0e6)
+        last = t
+        out.append(clock)
+    return out
+
+
+@pytest.mark.parametrize("rate", [400, 1200, 333])
+def test_ardupilots_truncating_clock_advances_by_the_plants_whole_microseconds(rate):
+    """100 s of frames: ArduPilot's clock, which truncates each step to whole microseconds, must read the plant's time
+    to the microsecond at every frame (at 400 Hz: exactly 2500 us a frame). Timestamps of k / 400 lose a microsecond
+    in 18 % of the frames, and ArduPilot's 400 Hz loop then skips a frame and runs twice in the next."""
+    bridge = JsonBridge()
+    bridge.hold(True)  # time advances, nothing is integrated: the clock alone
+    frames = 100 * rate
+    stamps = [json.loads(bridge.handle(packet(k, rate=rate)))["timestamp"] for k in range(frames)]
+    start = 1_234_567  # ArduPilot's clock at the first frame: any value
+    clock = np.array(ardupilot_clock_us(stamps, start)) - start
+    plant_us = np.round(np.arange(1, frames + 1) * 1e6 / rate).astype(int)
+    np.testing.assert_array_equal(clock, plant_us)
+    assert bridge.time_s == pytest.approx(100.0, abs=1e-9)
+    assert stamps[-1] - bridge.time_s == pytest.approx(frames * 1e-10, abs=1e-9)  # the margin: 0.1 ns a frame
 
 
 # ---------------------------------------------------------------------------- frame counting
@@ -126,7 +155,7 @@ def test_a_frame_count_that_goes_back_is_a_restarted_ardupilot():
     bridge = JsonBridge()
     fly(bridge, 20, pwm_with(0, 1800))
     assert bridge.handle(packet(0)) == JsonBridge().handle(packet(0))  # time and plant from the start, then one frame
-    assert json.loads(bridge.handle(packet(1)))["timestamp"] == pytest.approx(2.0 / RATE, abs=1e-15)
+    assert json.loads(bridge.handle(packet(1)))["timestamp"] == pytest.approx(2.0 / RATE, abs=1e-9)
     assert bridge.stats.resets == 1
 
 
@@ -134,7 +163,7 @@ def test_skipped_frame_numbers_are_counted_and_one_frame_is_integrated():
     bridge = JsonBridge()
     fly(bridge, 2)
     reply = json.loads(bridge.handle(packet(6)))
-    assert reply["timestamp"] == pytest.approx(3.0 / RATE, abs=1e-15)
+    assert reply["timestamp"] == pytest.approx(3.0 / RATE, abs=1e-9)
     assert (bridge.stats.missed, bridge.stats.integrated) == (4, 3)
 
 
@@ -223,7 +252,7 @@ def test_hold_keeps_the_state_while_time_advances_and_release_moves_on():
     assert bridge.held
     replies = fly(bridge, 10, pwm_with(0, 1900))
     np.testing.assert_array_equal(bridge.state, x)
-    assert replies[-1]["timestamp"] == pytest.approx(10 / RATE, abs=1e-12)
+    assert replies[-1]["timestamp"] == pytest.approx(10 / RATE, abs=2e-9)  # + 0.1 ns a frame
     for r in replies:  # clamped where it is: no motion, the accelerometer reads gravity alone
         assert r["velocity"] == [0.0, 0.0, 0.0] and r["imu"]["gyro"] == [0.0, 0.0, 0.0]
         np.testing.assert_allclose(r["imu"]["accel_body"], [0.0, 0.0, -GRAVITY_MSS], atol=1e-12)
@@ -309,7 +338,7 @@ def test_lockstep_over_loopback_udp_answers_every_frame_in_order():
             for k in range(400):
                 client.sendto(packet(k), ("127.0.0.1", bridge.port))
                 reply, _ = client.recvfrom(4096)
-                assert json.loads(reply)["timestamp"] == pytest.approx((k + 1) / RATE, abs=1e-12)
+                assert json.loads(reply)["timestamp"] == pytest.approx((k + 1) / RATE, abs=1e-7)  # + 0.1 ns a frame
         finally:
             client.close()
         assert bridge.stats.frames == 400 and bridge.stats.ignored == 0

@@ -7,12 +7,14 @@ they are marked ``sitl`` and ``slow``.
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import uuv_envs  # noqa: F401
+from uuv_envs.ardusub.parm import read_parm
 from uuv_envs.ardusub.sitl import SitlConfig, measured_outputs, path_log_cost, step_iae
 from uuv_envs.ardusub.space import TUNED
 from uuv_envs.kernel.packing import pack_plant
@@ -130,17 +132,9 @@ def test_depth_step_of_the_defaults_in_sitl_matches_the_emulation():
     assert flight.cost == pytest.approx(emulated, rel=0.05)
 
 
-#: A tuned set of the 0.8.1 grid (ardusub-staged, TPE, seed 2: the best closing square), whose x step
+#: A tuned set of the 0.8.1 grid (ardusub-staged, TPE, seed 2: the best closing square), as exported, whose x step
 #: settles (the defaults' pitch limit cycle makes their x step's tail differ from flight to flight).
-TUNED_SET = {
-    "ATC_RAT_RLL_P": 0.23364885479917494, "ATC_RAT_RLL_I": 0.1631785501761385, "ATC_RAT_RLL_D": 0.019969886084538483,
-    "ATC_RAT_PIT_P": 0.23778864106808534, "ATC_RAT_PIT_I": 0.48490764675848547, "ATC_RAT_PIT_D": 0.019540185783685583,
-    "ATC_RAT_YAW_P": 0.49788362162320704, "ATC_RAT_YAW_I": 0.008586863445856774, "ATC_RAT_YAW_D": 0.01995505530269942,
-    "ATC_ANG_RLL_P": 5.705188432513985, "ATC_ANG_PIT_P": 5.893805453430412, "ATC_ANG_YAW_P": 5.994058197776568,
-    "PSC_POSZ_P": 1.003256511316828, "PSC_VELZ_P": 4.425652946630251, "PSC_ACCZ_P": 0.5309575728985269,
-    "PSC_ACCZ_I": 1.6415564814948336, "PSC_ACCZ_D": 0.2970387985439322, "PSC_POSXY_P": 1.9963946433661268,
-    "PSC_VELXY_P": 5.999312972833171, "PSC_VELXY_I": 0.9817571821254135, "PSC_VELXY_D": 0.9517918086847407,
-}
+TUNED_SET = read_parm(Path(__file__).parents[2] / "data" / "ardusub-tuned-0.8.1.parm")
 
 
 @pytest.mark.slow
