@@ -76,6 +76,26 @@ def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo) -> Itera
     return report
 
 
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """In pytest-xdist's controller, compile the episode kernels once before the workers start.
+
+    Without it each worker compiled every kernel it met on an empty numba cache (a fresh clone,
+    CI): the same minutes of compiling twice, on the two cores the tests run on. The workers then
+    load the kernels from the cache (tests/kernel_cache.py). xdist starts its workers in its own
+    ``pytest_sessionstart``, which runs last.
+    """
+    if not session.config.pluginmanager.has_plugin("dsession"):
+        return  # not distributing: one process compiles what it needs anyway
+    from tests.kernel_cache import warm
+
+    wall, errors = warm()
+    reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+    if reporter is not None:
+        reporter.write_line(f"numba kernel cache warmed in {wall:.0f} s" + (" (failed: the workers compile)" if errors else ""))
+        for err in errors:
+            reporter.write_line(err)
+
+
 @pytest.fixture
 def cached_kernels() -> None:
     """Compile (or load) both episode kernels into numba's on-disk cache, or skip the test.

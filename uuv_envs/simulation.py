@@ -239,6 +239,10 @@ def run_problem(gains: np.ndarray, prob: Problem, *, record_trail: bool = False,
     out = np.zeros((1, L.O_SIZE))
     switch = np.zeros((1, prob.waypoints.shape[0]))
     p = prob.packed_plant[0]
+    # read-only gains, as the batch kernel passes its rows to this kernel: numba types a read-only
+    # array apart from a writable one, and writable gains here compiled the episode kernel a
+    # second time (60-70 s cold) beside the batch's (see run_problem_batch)
+    gains = _read_only(gains)
 
     kernel = K.run_episode_measured if prob.measured else K.run_episode
 

@@ -472,6 +472,9 @@ def test_the_kernel_polls_its_abort_flag():
     from uuv_envs import kernel as K
 
     abort, seeds = np.ones(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
+    # read-only, as run_problem_batch passes them: writable ones compiled the batch kernel once more
+    g.setflags(write=False)
+    seeds.setflags(write=False)
     K.run_batch(g, prob.packed_plant, prob.packed_task, prob.waypoints, out, sw, abort, seeds)
     assert np.all(out[:, L.O_ABORTED] == 1.0) and np.all(out[:, L.O_T_END] == 0.0)
     ok = run_problem_batch(g, prob)

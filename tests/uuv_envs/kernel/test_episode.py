@@ -77,3 +77,17 @@ def test_each_compiled_variant_has_cache_files_of_its_own():
     assert len(set(names)) == len(entries), names
     assert all(f"{K.SOURCE_KEY:015x}" in n for n in names), names
     assert [("measured" in n) for n in names] == [False, True, False, True]
+
+
+def test_the_bridges_plant_step_is_cached_under_the_kernels_source_hash():
+    """The JSON bridge's :func:`~uuv_envs.kernel.stepper.advance` is an entry point like the episode kernels: cached
+    on disk (else every process that runs a bridge compiles it), keyed by the source of the whole kernel package
+    (a closure constant) and with cache files of its own."""
+    from numba.core.caching import NullCache
+
+    from uuv_envs import kernel as K
+    from uuv_envs.kernel.stepper import advance
+
+    assert not isinstance(advance._cache, NullCache)  # njit(cache=True)
+    assert K.SOURCE_KEY in [c.cell_contents for c in advance.py_func.__closure__]
+    assert f"{K.SOURCE_KEY:015x}" in advance.py_func.__qualname__
