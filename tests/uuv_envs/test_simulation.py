@@ -128,6 +128,18 @@ def test_simulate_batch_bit_identical_to_simulate_in_any_call_order(cached_kerne
         assert first[name]["batch"] == first[name]["single"], name
 
 
+def test_simulate_and_simulate_batch_share_one_compiled_episode():
+    """Every kernel call passes read-only inputs (as the batch kernel passes its rows): numba types a read-only array
+    apart from a writable one, and each further signature is another compile of a whole episode kernel (about a
+    minute, cold)."""
+    from uuv_envs import kernel as K
+
+    simulate(MANUAL_GAINS, StepTask(dof="yaw"))
+    simulate_batch(np.tile(MANUAL_GAINS, (2, 1)), StepTask(dof="yaw"))
+    assert len(K.run_episode.signatures) == 1, K.run_episode.signatures
+    assert len(K.run_batch.signatures) == 1, K.run_batch.signatures
+
+
 def test_simulate_batch_agrees_with_simulate_to_rounding():
     """Whatever the compiler does, batch and single episodes agree to rounding on regular episodes."""
     rng = np.random.default_rng(1)
