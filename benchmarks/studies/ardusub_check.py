@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import time
 from pathlib import Path
 
@@ -36,7 +37,7 @@ from tuners.parm_export import export_parm, tuned_parameters
 from tuners.results import PlanResult
 from uuv_envs.ardusub.parameters import FIRMWARE, FIRMWARE_COMMIT, parameter
 from uuv_envs.ardusub.parm import read_parm
-from uuv_envs.ardusub.sitl import SitlConfig
+from uuv_envs.ardusub.sitl import DEPTH_M
 from uuv_envs.ardusub.space import GROUPS, TUNED
 from uuv_envs.fileio import atomic_write_json
 
@@ -99,6 +100,15 @@ def deviation(a: np.ndarray, b: np.ndarray, dof: str, t_step_s: float = 1.0, hz:
     return {"transient_max": float(d[k0:k1].max()), "rms": float(np.sqrt(np.mean(d**2)))}
 
 
+def _ardusub_step(dof: str, values: dict[str, float]) -> tuple[object, np.ndarray, np.ndarray]:
+    """The ArduSub step environment of ``dof``, its packed parameter row for ``values`` (over SITL's defaults), its plant."""
+    from uuv_envs.kernel.packing import pack_plant
+
+    env = gym.make(f"UUVStep-{dof}", vehicle="bluerov2-heavy", controller="ardusub").unwrapped
+    full = np.array([values.get(n, v) for n, v in zip(TUNED, env.base_gains)])
+    return env, env.cost_function.packing.row(full), pack_plant(env.plant)
+
+
 def replay(flight, dof: str, amplitude: float, values: dict[str, float]) -> dict[str, float]:
     """The emulated controller fed a SITL flight's own states, frame by frame: its PWM against ArduSub's.
 
@@ -112,11 +122,8 @@ def replay(flight, dof: str, amplitude: float, values: dict[str, float]) -> dict
     from uuv_envs.kernel.ardusub_layout import AS_PWM, AS_SIZE
     from uuv_envs.kernel.integration import generalised_force
     from uuv_envs.kernel.kinetics import vehicle_derivatives
-    from uuv_envs.kernel.packing import pack_plant
 
-    env = gym.make(f"UUVStep-{dof}", vehicle="bluerov2-heavy", controller="ardusub").unwrapped
-    full = np.array([values.get(n, v) for n, v in zip(TUNED, env.base_gains)])
-    a, p = env.cost_function.packing.row(full), pack_plant(env.plant)
+    env, a, p = _ardusub_step(dof, values)
     st, cmd, mix, dx, tau = np.zeros(AS_SIZE), np.zeros(8), np.zeros(8), np.zeros(13), np.zeros(6)
     idx = ("x", "y", "z", "roll", "pitch", "yaw").index(dof)
     emu = []
@@ -152,8 +159,6 @@ def sitl_position(x: float, y: float, z: float, depth_m: float) -> tuple[float, 
     The origin is ``depth_m`` below SITL's home at sea level; ArduSub's depth targets start from the depth it read
     at the origin, so the depth is returned relative to that reading, as the emulation's depth is to its origin.
     """
-    import math
-
     east_step = LATLON_TO_M * math.cos(math.radians(_HOME_LAT_DEG))
     depth_read = math.floor((z + depth_m) * 100.0) / 100.0  # -int32(-(z + depth) * 100) / 100 for a depth > 0
     return (math.trunc(x / LATLON_TO_M) * LATLON_TO_M, math.trunc(y / east_step) * east_step,
@@ -166,7 +171,7 @@ def sitl_position(x: float, y: float, z: float, depth_m: float) -> tuple[float, 
 ACCEL_NOISE_MSS, GYRO_NOISE_RADS = 0.01, float(np.radians(0.04))
 
 
-def emulated_in_sitl_conditions(dof: str, amplitude: float, values: dict[str, float], *, depth_m: float | None = 10.005,
+def emulated_in_sitl_conditions(dof: str, amplitude: float, values: dict[str, float], *, depth_m: float | None = DEPTH_M,
                                 output_delay_frames: int = 0, imu_noise_seed: int | None = None,
                                 duration_s: float | None = None) -> tuple[float, np.ndarray]:
     """The emulation flown as SITL flies it: the bridge's plant frames, the controllers reading what SITL gives them.
@@ -186,15 +191,12 @@ def emulated_in_sitl_conditions(dof: str, amplitude: float, values: dict[str, fl
     from uuv_envs.kernel.ardusub_layout import AS_SIZE
     from uuv_envs.kernel.integration import generalised_force
     from uuv_envs.kernel.kinetics import vehicle_derivatives
-    from uuv_envs.kernel.packing import pack_plant
     from uuv_envs.kernel.stepper import advance
     from uuv_envs.simulation import DEFAULT_DT
 
     if isinstance(output_delay_frames, bool) or not isinstance(output_delay_frames, int) or output_delay_frames < 0:
         raise ValueError(f"The 'output_delay_frames' parameter must be an int >= 0. Got {output_delay_frames!r} instead.")
-    env = gym.make(f"UUVStep-{dof}", vehicle="bluerov2-heavy", controller="ardusub").unwrapped
-    full = np.array([values.get(n, v) for n, v in zip(TUNED, env.base_gains)])
-    a, p = env.cost_function.packing.row(full), pack_plant(env.plant)
+    env, a, p = _ardusub_step(dof, values)
     n_thr = len(env.plant.thrusters.positions_m)
     hz = 400.0
     frames = int(round((env.task.duration_s if duration_s is None else duration_s) * hz))
@@ -269,7 +271,7 @@ def fly_sitl(binary: str, sets: dict[str, dict[str, float]], repeats: int, speed
     emulation's (:func:`deviation`), and from the first SITL flight of the same episode (SITL
     against itself).
     """
-    from uuv_envs.ardusub.sitl import SitlSession
+    from uuv_envs.ardusub.sitl import SitlConfig, SitlSession
 
     config = SitlConfig(binary=binary, speedup=speedup)
     out: dict[str, dict[str, list[float]]] = {}
@@ -344,9 +346,8 @@ def main(argv: list[str] | None = None) -> int:
     report = {"firmware": FIRMWARE, "commit": FIRMWARE_COMMIT, "provenance": provenance(),
               "stages": table, "best": {"optimizer": best.optimizer, "seed": best.seed, "parameters": loaded},
               "emulated": {"defaults": emulated({}), "best": emulated(loaded)}}
-    depth_m = SitlConfig.__dataclass_fields__["depth_m"].default
     report["emulated_in_sitl_conditions"] = {
-        name: {dof: emulated_in_sitl_conditions(dof, amp, values, depth_m=depth_m)[0] for dof, amp in STEPS}
+        name: {dof: emulated_in_sitl_conditions(dof, amp, values, depth_m=DEPTH_M)[0] for dof, amp in STEPS}
         for name, values in (("defaults", {}), ("best", loaded))}
     print("emulated in SITL's conditions:", json.dumps(report["emulated_in_sitl_conditions"]))
     print("emulated:", json.dumps(report["emulated"]))

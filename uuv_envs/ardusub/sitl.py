@@ -42,7 +42,8 @@ from uuv_envs.kernel.packing import pack_plant
 from uuv_envs.validation import check_choice, check_real
 
 __all__ = [
-    "HOME", "SESSION_PARAMETERS", "SitlConfig", "SitlSession", "SitlFlight", "step_iae", "path_log_cost", "measured_outputs"
+    "HOME", "DEPTH_M", "SESSION_PARAMETERS", "SitlConfig", "SitlSession", "SitlFlight", "step_iae", "path_log_cost",
+    "measured_outputs",
 ]
 
 #: What a session sets besides the controller parameters: the vectored 8-thruster frame with every
@@ -70,6 +71,8 @@ _ALT_HOLD, _GUIDED, _MANUAL = 2, 4, 19  # ArduSub's mode numbers
 #: Simulated time an episode's vehicle waits disarmed in depth hold before arming, s: AC_PosControl
 #: relaxes the depth integrator with a 0.16 s time constant (POSCONTROL_RELAX_TC).
 RELAX_S = 1.0
+#: How deep SITL episodes fly by default, m: mid-centimetre (SitlConfig.depth_m).
+DEPTH_M = 10.005
 _ATT_MASK = 1 | 2 | 4 | 64  # SET_ATTITUDE_TARGET: body rates and throttle ignored (ALT_HOLD keeps the depth)
 _DEPTH_MASK = 1 | 2 | 8 | 16 | 32 | 64 | 128 | 256 | 1024 | 2048  # SET_POSITION_TARGET_GLOBAL_INT: z only
 _POS_MASK = 8 | 16 | 32 | 64 | 128 | 256 | 2048  # SET_POSITION_TARGET_LOCAL_NED: position and yaw
@@ -106,7 +109,7 @@ class SitlConfig:
     boot_timeout_s: float = 60.0
     mavlink_port: int = 5760
     json_port: int = 9002
-    depth_m: float = 10.005
+    depth_m: float = DEPTH_M
 
     def __post_init__(self) -> None:
         path = Path(self.binary)
