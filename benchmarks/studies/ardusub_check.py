@@ -1,4 +1,4 @@
-"""ArduSub's tuned parameters against its defaults, in the emulation and in ArduSub's own SITL (docs/results/ardusub-0.8.2.md).
+"""ArduSub's tuned parameters against its defaults, in the emulation and in ArduSub's own SITL (docs/results/ardusub-0.8.3.md).
 
 Run ``python -m benchmarks.studies.ardusub_check --records <grid folder> [--binary <ardusub SITL>] --out <file.json>``
 after ``uuv-bench --plans ardusub-staged --optimizers bo,tpe,cmaes --seeds 10``. It
@@ -14,8 +14,8 @@ after ``uuv-bench --plans ardusub-staged --optimizers bo,tpe,cmaes --seeds 10``.
   and from SITL's own first flight, and the emulated controller replayed on the first flight's
   states (:func:`replay`: its motor outputs against ArduSub's, frame by frame);
 * judges each SITL step against a tolerance derived from what SITL does that the emulation does
-  not (:func:`sitl_band`): the emulation flown in SITL's conditions (its 1 cm position, its outputs
-  0-2 frames late, its sensor noise) spans a cost range and moves the trajectory by a radius, and
+  not (:func:`sitl_band`): the emulation flown in SITL's conditions (its 1 cm position, its setpoint
+  a loop late, its sensor noise) spans a cost range and moves the trajectory by a radius, and
   SITL's flights are within tolerance if their cost lies in that range and their trajectory within
   that radius of the emulation's, each widened by SITL's own spread between flights.
 """
@@ -109,14 +109,17 @@ def _ardusub_step(dof: str, values: dict[str, float]) -> tuple[object, np.ndarra
     return env, env.cost_function.packing.row(full), pack_plant(env.plant)
 
 
-def replay(flight, dof: str, amplitude: float, values: dict[str, float]) -> dict[str, float]:
+def replay(flight, dof: str, amplitude: float, values: dict[str, float], delays: tuple[int, ...] = (0, 1, 2)) -> dict:
     """The emulated controller fed a SITL flight's own states, frame by frame: its PWM against ArduSub's.
 
     Open loop: each frame the emulation reads the state SITL's vehicle was in and writes its
     motor outputs, which are compared with the outputs ArduSub sent for that frame. Of each group
     of four motors the differential part (each motor less the group's mean: what the attitude acts
     by) is compared apart from the common part (the throttle, which integrates the depth error and
-    so drifts open loop: SITL's position is 1 cm quantised), in us.
+    so drifts open loop: SITL's position is 1 cm quantised), in us. The step's setpoint reaches the
+    emulated law ``d`` loops after the step for each ``d`` in ``delays``; the figures are those of the
+    delay with the least mean differential residual over the second after the step (``setpoint_delay_frames``),
+    beside that residual for every delay (``transient_residual_us``).
     """
     from uuv_envs.kernel.ardusub import ardusub_sample
     from uuv_envs.kernel.ardusub_layout import AS_PWM, AS_SIZE
@@ -124,24 +127,33 @@ def replay(flight, dof: str, amplitude: float, values: dict[str, float]) -> dict
     from uuv_envs.kernel.kinetics import vehicle_derivatives
 
     env, a, p = _ardusub_step(dof, values)
-    st, cmd, mix, dx, tau = np.zeros(AS_SIZE), np.zeros(8), np.zeros(8), np.zeros(13), np.zeros(6)
     idx = ("x", "y", "z", "roll", "pitch", "yaw").index(dof)
-    emu = []
-    for k in range(len(flight.t_s) - 1):
-        x = flight.states[k]
-        generalised_force(p, x[13:], tau)
-        vehicle_derivatives(x, p, tau, dx)
-        ref = np.zeros(6)
-        ref[idx] = amplitude if flight.t_s[k] >= env.task.t_step_s - 1e-9 else 0.0
-        ardusub_sample(x, dx, st, a, ref, cmd, 8, mix)
-        emu.append(st[AS_PWM : AS_PWM + 8].copy())
-    e, s = np.array(emu), flight.pwm[:, :8].astype(float)
+    s = flight.pwm[:, :8].astype(float)
+    k0 = int(np.searchsorted(flight.t_s, env.task.t_step_s - 1e-9))
+    k1 = int(np.searchsorted(flight.t_s, env.task.t_step_s + 1.0 - 1e-9))
 
     def differential(m: np.ndarray) -> np.ndarray:
         return np.hstack([m[:, g] - m[:, g].mean(axis=1, keepdims=True) for g in (slice(0, 4), slice(4, 8))])
 
+    by_delay = {}
+    for delay in delays:
+        st, cmd, mix, dx, tau = np.zeros(AS_SIZE), np.zeros(8), np.zeros(8), np.zeros(13), np.zeros(6)
+        emu = []
+        for k in range(len(flight.t_s) - 1):
+            x = flight.states[k]
+            generalised_force(p, x[13:], tau)
+            vehicle_derivatives(x, p, tau, dx)
+            ref = np.zeros(6)
+            ref[idx] = amplitude if k >= k0 + delay else 0.0
+            ardusub_sample(x, dx, st, a, ref, cmd, 8, mix)
+            emu.append(st[AS_PWM : AS_PWM + 8].copy())
+        by_delay[delay] = np.array(emu)
+    residual = {d: float(np.abs(differential(s) - differential(e))[k0:k1].mean()) for d, e in by_delay.items()}
+    best = min(residual, key=residual.get)
+    e = by_delay[best]
     d = np.abs(differential(s) - differential(e))
-    return {"differential_median_us": float(np.median(d)), "differential_p95_us": float(np.percentile(d, 95)),
+    return {"setpoint_delay_frames": best, "transient_residual_us": {str(k): v for k, v in residual.items()},
+            "differential_median_us": float(np.median(d)), "differential_p95_us": float(np.percentile(d, 95)),
             "pwm_median_us": float(np.median(np.abs(s - e))), "pwm_p95_us": float(np.percentile(np.abs(s - e), 95))}
 
 
@@ -172,7 +184,7 @@ ACCEL_NOISE_MSS, GYRO_NOISE_RADS = 0.01, float(np.radians(0.04))
 
 
 def emulated_in_sitl_conditions(dof: str, amplitude: float, values: dict[str, float], *, depth_m: float | None = DEPTH_M,
-                                output_delay_frames: int = 0, imu_noise_seed: int | None = None,
+                                setpoint_delay_frames: int = 0, imu_noise_seed: int | None = None,
                                 duration_s: float | None = None) -> tuple[float, np.ndarray]:
     """The emulation flown as SITL flies it: the bridge's plant frames, the controllers reading what SITL gives them.
 
@@ -180,9 +192,12 @@ def emulated_in_sitl_conditions(dof: str, amplitude: float, values: dict[str, fl
     advanced one frame with the bridge's own ``advance`` (what SITL's vehicle integrates). With ``depth_m``
     None, no delay and no noise the controllers read the exact state and the step cost is the environment's.
     Each option adds one thing SITL does and the emulation does not: ``depth_m`` the position as SITL hands it
-    to ArduSub (:func:`sitl_position`), ``output_delay_frames`` the motor outputs applied that many 2.5 ms
-    frames later (SITL's outputs match the emulated law best one to two frames late, docs/results/ardusub-0.8.2.md
-    section 2), ``imu_noise_seed`` SITL's sensor noise floor (:data:`ACCEL_NOISE_MSS`, :data:`GYRO_NOISE_RADS`).
+    to ArduSub (:func:`sitl_position`; the x, y and z steps' depth setpoints, sent as true depths, then lie
+    ``depth_m`` less its whole centimetres below the origin's reading), ``setpoint_delay_frames`` the step's
+    setpoint reaching the controllers that many 2.5 ms loops later (a MAVLink setpoint sent with a frame acts in
+    SITL one loop after it: fed SITL's own states, the emulated law gives ArduSub's outputs best with the setpoint
+    one loop late, docs/results/ardusub-0.8.3.md section 2), ``imu_noise_seed`` SITL's sensor noise floor
+    (:data:`ACCEL_NOISE_MSS`, :data:`GYRO_NOISE_RADS`).
     Returns the step IAE scored as a SITL flight is (``flight_cost.step_iae``) and the outputs (k, 6) at the frames.
     """
     from uuv_envs.ardusub.flight_cost import measured_outputs, step_iae
@@ -194,8 +209,9 @@ def emulated_in_sitl_conditions(dof: str, amplitude: float, values: dict[str, fl
     from uuv_envs.kernel.stepper import advance
     from uuv_envs.simulation import DEFAULT_DT
 
-    if isinstance(output_delay_frames, bool) or not isinstance(output_delay_frames, int) or output_delay_frames < 0:
-        raise ValueError(f"The 'output_delay_frames' parameter must be an int >= 0. Got {output_delay_frames!r} instead.")
+    if isinstance(setpoint_delay_frames, bool) or not isinstance(setpoint_delay_frames, int) or setpoint_delay_frames < 0:
+        raise ValueError(
+            f"The 'setpoint_delay_frames' parameter must be an int >= 0. Got {setpoint_delay_frames!r} instead.")
     env, a, p = _ardusub_step(dof, values)
     n_thr = len(env.plant.thrusters.positions_m)
     hz = 400.0
@@ -204,15 +220,21 @@ def emulated_in_sitl_conditions(dof: str, amplitude: float, values: dict[str, fl
     x[3] = 1.0
     st, cmd, mix = np.zeros(AS_SIZE), np.zeros(n_thr), np.zeros(8)
     dx, tau, out = np.zeros(x.size), np.zeros(6), np.zeros(6)
-    pending = [np.zeros(n_thr) for _ in range(output_delay_frames)]  # outputs not yet applied, oldest first
     rng = None if imu_noise_seed is None else np.random.default_rng(imu_noise_seed)
     idx = ("x", "y", "z", "roll", "pitch", "yaw").index(dof)
     ref = np.zeros(6)
+    # SITL's step setpoints are depths below its home (the origin's true depth, plus the z step), which ArduSub
+    # compares with its centimetre reading; relative to the reading at the origin they lie this much deeper
+    target_offset_m = 0.0
+    if depth_m is not None and dof in ("x", "y", "z"):
+        target_offset_m = depth_m - math.floor(depth_m * 100.0) / 100.0
     states = [x.copy()]
     for k in range(frames):
         generalised_force(p, x[13:], tau)
         vehicle_derivatives(x, p, tau, dx)
-        ref[idx] = amplitude if k / hz >= env.task.t_step_s - 1e-9 else 0.0
+        if (k - setpoint_delay_frames) / hz >= env.task.t_step_s - 1e-9:
+            ref[idx] = amplitude
+            ref[2] = (amplitude if dof == "z" else 0.0) + target_offset_m
         seen = x
         if depth_m is not None or rng is not None:
             seen = x.copy()
@@ -222,20 +244,15 @@ def emulated_in_sitl_conditions(dof: str, amplitude: float, values: dict[str, fl
             seen[10:13] += GYRO_NOISE_RADS * rng.uniform(-1.0, 1.0, 3)
             dx[7:10] += ACCEL_NOISE_MSS * rng.uniform(-1.0, 1.0, 3)
         ardusub_sample(seen, dx, st, a, ref, cmd, n_thr, mix)
-        if pending:
-            pending.append(cmd.copy())
-            applied = pending.pop(0)
-        else:
-            applied = cmd
-        advance(x, p, applied, 1.0 / hz, DEFAULT_DT, GRAVITY_MSS, out)
+        advance(x, p, cmd, 1.0 / hz, DEFAULT_DT, GRAVITY_MSS, out)
         states.append(x.copy())
     y = measured_outputs(np.array(states), p)
     return step_iae(np.arange(frames + 1) / hz, y[:, idx], amplitude, env.task.t_step_s), y
 
 
 #: The variants of the emulation in SITL's conditions whose spread is the tolerance of the SITL check: SITL's
-#: position always, its outputs 0, 1 or 2 frames late, without and with its sensor noise.
-SITL_VARIANTS = tuple((delay, seed) for delay in (0, 1, 2) for seed in (None, 0))
+#: position always, its setpoint on time or one loop late, without and with its sensor noise.
+SITL_VARIANTS = tuple((delay, seed) for delay in (0, 1) for seed in (None, 0))
 #: The least margin on a step cost's range in the SITL check: 1 % of the cost, above the largest spread between
 #: three fresh SITL flights of a settled step measured in 0.8.1 and 0.8.2 (0.7 %).
 COST_FLOOR = 0.01
@@ -251,7 +268,7 @@ def sitl_band(dof: str, amplitude: float, values: dict[str, float], depth_m: flo
     exact_cost, exact = emulated_in_sitl_conditions(dof, amplitude, values, depth_m=None)
     costs, trails = [], []
     for delay, seed in SITL_VARIANTS:
-        c, y = emulated_in_sitl_conditions(dof, amplitude, values, depth_m=depth_m, output_delay_frames=delay,
+        c, y = emulated_in_sitl_conditions(dof, amplitude, values, depth_m=depth_m, setpoint_delay_frames=delay,
                                            imu_noise_seed=seed)
         costs.append(c)
         trails.append(y)
@@ -269,22 +286,36 @@ def fly_sitl(binary: str, sets: dict[str, dict[str, float]], repeats: int, speed
     SITL the n-th episode could start "on the bottom" (depth target 10 cm up) because of the
     episodes before it. Beside each step flight's cost: its trajectory's deviation from the
     emulation's (:func:`deviation`), and from the first SITL flight of the same episode (SITL
-    against itself).
+    against itself). Under ``failures``: each flight SITL failed (a RuntimeError of the session),
+    flown once more in a fresh SITL; a second failure raises.
     """
     from uuv_envs.ardusub.sitl import SitlConfig, SitlSession
 
     config = SitlConfig(binary=binary, speedup=speedup)
-    out: dict[str, dict[str, list[float]]] = {}
+    out: dict[str, dict[str, list[float]]] = {"failures": []}
+
+    def fly(what: str, *args):  # one flight in a SITL of its own, again in a fresh one if SITL failed
+        for attempt in (1, 2):
+            with SitlSession(config) as session:
+                t0 = time.perf_counter()
+                try:
+                    flight = getattr(session, what)(*args)
+                except RuntimeError as exc:
+                    out["failures"].append({"flight": [what, *args[:2]] if what == "fly_step" else [what],
+                                            "attempt": attempt, "error": str(exc)})
+                    if attempt == 2:
+                        raise
+                    continue
+                return flight, time.perf_counter() - t0
+
     for name, values in sets.items():
         costs: dict[str, list] = {}
         trails: dict[str, list[np.ndarray]] = {}
         bands = {dof: sitl_band(dof, amp, values, config.depth_m) for dof, amp in STEPS}
         for _ in range(repeats):
             for dof, amp in STEPS:
-                with SitlSession(config) as session:
-                    t0 = time.perf_counter()
-                    flight = session.fly_step(dof, amp, values)
-                    costs.setdefault("step_wall_s", []).append(time.perf_counter() - t0)
+                flight, wall = fly("fly_step", dof, amp, values)
+                costs.setdefault("step_wall_s", []).append(wall)
                 costs.setdefault(dof, []).append(flight.cost)
                 costs.setdefault(f"{dof}_vs_emulation", []).append(deviation(flight.outputs, bands[dof]["exact"], dof))
                 if dof not in trails:
@@ -299,7 +330,7 @@ def fly_sitl(binary: str, sets: dict[str, dict[str, float]], repeats: int, speed
             tolerance = band["radius"] + spread
             devs = [deviation(y, band["exact"], dof)["transient_max"] for y in trails[dof]]
             costs[f"{dof}_tolerance"] = {
-                "variants": [{"output_delay_frames": d, "imu_noise": s is not None, "cost": c}
+                "variants": [{"setpoint_delay_frames": d, "imu_noise": s is not None, "cost": c}
                              for (d, s), c in zip(SITL_VARIANTS, band["costs"])],
                 "cost_low": band["low"], "cost_high": band["high"], "cost_margin": cost_margin,
                 "costs_within": [band["low"] - cost_margin <= c <= band["high"] + cost_margin for c in flown],
@@ -309,10 +340,8 @@ def fly_sitl(binary: str, sets: dict[str, dict[str, float]], repeats: int, speed
                     min(deviation(y, v, dof)["transient_max"] for v in band["trails"]) for y in trails[dof]],
             }
         for _ in range(repeats):
-            with SitlSession(config) as session:
-                t0 = time.perf_counter()
-                flight = session.fly_square(values)
-                costs.setdefault("square_wall_s", []).append(time.perf_counter() - t0)
+            flight, wall = fly("fly_square", values)
+            costs.setdefault("square_wall_s", []).append(wall)
             costs.setdefault("square", []).append(flight.cost)
             costs.setdefault("square_completion_s", []).append(flight.completion_time_s)
         out[name] = costs

@@ -55,22 +55,24 @@ def test_the_loop_with_the_exact_position_is_the_environments_episode():
         assert not np.array_equal(yq, y)
 
 
-def test_a_bad_output_delay_is_refused():
+def test_a_bad_setpoint_delay_is_refused():
     for bad in (-1, 1.5, True):
-        with pytest.raises(ValueError, match="'output_delay_frames' parameter must be an int >= 0"):
-            emulated_in_sitl_conditions("pitch", 5.0, {}, output_delay_frames=bad)
+        with pytest.raises(ValueError, match="'setpoint_delay_frames' parameter must be an int >= 0"):
+            emulated_in_sitl_conditions("pitch", 5.0, {}, setpoint_delay_frames=bad)
 
 
 @pytest.mark.slow  # shares the compile of the test above it in its worker
 def test_each_sitl_condition_changes_the_flight_and_the_noise_is_seeded():
     base, y0 = emulated_in_sitl_conditions("yaw", 5.0, {}, duration_s=3.0)
-    late, y1 = emulated_in_sitl_conditions("yaw", 5.0, {}, output_delay_frames=2, duration_s=3.0)
+    late, y1 = emulated_in_sitl_conditions("yaw", 5.0, {}, setpoint_delay_frames=1, duration_s=3.0)
     noisy, y2 = emulated_in_sitl_conditions("yaw", 5.0, {}, imu_noise_seed=1, duration_s=3.0)
     again, y3 = emulated_in_sitl_conditions("yaw", 5.0, {}, imu_noise_seed=1, duration_s=3.0)
     assert not np.array_equal(y1, y0) and not np.array_equal(y2, y0)
     np.testing.assert_array_equal(y2, y3)
-    # two frames of 2.5 ms later outputs slow the response to the step: the yaw at 0.1 s after it is lower
+    # a setpoint one 2.5 ms loop late starts the response a frame later: the yaw at 0.1 s after the step is lower,
+    # and before the step both rest at the origin
     assert y1[440, 5] < y0[440, 5]
+    np.testing.assert_array_equal(y1[:401], y0[:401])
 
 
 SITL_BINARY = os.environ.get("UUV_ARDUSUB_SITL")
@@ -80,16 +82,13 @@ TUNED_SET = read_parm(Path(__file__).parents[1] / "data" / "ardusub-tuned-0.8.1.
 @pytest.mark.slow
 @pytest.mark.sitl
 @pytest.mark.skipif(SITL_BINARY is None, reason="set UUV_ARDUSUB_SITL to an ardusub SITL binary")
-@pytest.mark.parametrize("dof", [
-    "roll", "pitch",
-    pytest.param("yaw", marks=pytest.mark.xfail(strict=True, reason="SITL's yaw costs 2.5 % more than the emulation "
-                                                "with outputs 2 frames late (docs/results/ardusub-0.8.2.md section 2)")),
-])
+@pytest.mark.parametrize("dof", ["roll", "pitch", "yaw"])
 def test_a_tuned_attitude_step_in_sitl_costs_what_the_emulation_in_sitls_conditions_spans(dof):
-    """The check's tolerance (docs/results/ardusub-0.8.2.md section 2): SITL's cost of a step lies within the costs
-    of the emulation, exact and flown in SITL's conditions (its position, outputs 0-2 frames late, its sensor noise),
-    widened by SITL's own spread. Measured on this set: three fresh flights each within 0.7 % of one another (pitch
-    3.050-3.061, roll 5.946-5.947, yaw 17.207-17.235); the margin here is 1.5 % of the cost."""
+    """The check's tolerance (docs/results/ardusub-0.8.3.md section 2): SITL's cost of a step lies within the costs
+    of the emulation, exact and flown in SITL's conditions (its position, its setpoint a loop late, its sensor noise),
+    widened by SITL's own spread. Measured on this set: three fresh flights each within 0.4 % of one another (roll
+    5.784-5.789, pitch 2.909-2.920, yaw 15.949-15.961; the emulation 5.624-5.797, 2.911-3.021, 15.939-16.041); the
+    margin here is 1.5 % of the cost."""
     pytest.importorskip("pymavlink")
     from uuv_envs.ardusub.sitl import SitlConfig, SitlSession
 

@@ -4,16 +4,15 @@
 with ``--model JSON``, serves it this plant (:class:`~uuv_envs.ardusub.json_bridge.JsonBridge`,
 answered from the session's own physics thread, in lockstep with ArduPilot's frames) and drives it
 over MAVLink (pymavlink, the ``sitl`` extra): parameters, mode, arming, setpoints.
-:meth:`SitlSession.fly_step` flies one step episode as the step environments define it (from rest
-at the origin, the reference of one DOF steps at ``t_step_s``) and scores it with the same cost,
-:func:`step_iae`; the vehicle is held still between episodes, while ArduSub settles.
+:meth:`SitlSession.fly_step` flies one step episode as the step environments define it and scores
+it with the same cost, :func:`step_iae`; the vehicle is held still between episodes.
 
 The setpoints go as a ground station sends them: roll, pitch and yaw steps as ``SET_ATTITUDE_TARGET``
 in depth hold (ALT_HOLD, resent every second: ArduSub drops a target older than 5 s), the depth
 step as ``SET_POSITION_TARGET_GLOBAL_INT`` in ALT_HOLD (its target depth), the x and y steps as
 ``SET_POSITION_TARGET_LOCAL_NED`` in GUIDED with the heading held at 0. Each is sent from the
-physics thread before the reply to the frame at which it is due, so ArduSub reads it within a loop
-or two (2.5-5 ms) of the emulation's instant.
+physics thread before the reply to the frame at which it is due; ArduSub's controllers act on it
+one 400 Hz loop (2.5 ms) after the emulation's instant.
 """
 
 from __future__ import annotations
@@ -42,8 +41,8 @@ from uuv_envs.kernel.packing import pack_plant
 from uuv_envs.validation import check_choice, check_real
 
 __all__ = [
-    "HOME", "DEPTH_M", "SESSION_PARAMETERS", "SitlConfig", "SitlSession", "SitlFlight", "step_iae", "path_log_cost",
-    "measured_outputs",
+    "HOME", "DEPTH_M", "INS_CONVERGED_S", "SESSION_PARAMETERS", "SitlConfig", "SitlSession", "SitlFlight", "step_iae",
+    "path_log_cost", "measured_outputs",
 ]
 
 #: What a session sets besides the controller parameters: the vectored 8-thruster frame with every
@@ -73,6 +72,11 @@ _ALT_HOLD, _GUIDED, _MANUAL = 2, 4, 19  # ArduSub's mode numbers
 RELAX_S = 1.0
 #: How deep SITL episodes fly by default, m: mid-centimetre (SitlConfig.depth_m).
 DEPTH_M = 10.005
+#: Simulated time after boot before a session's first arming, s: ArduPilot designs its IMU low-pass filters
+#: for the sample rate it estimates while disarmed in the first 30 s after boot; SITL registers 1000 Hz and
+#: samples at 400, and armed at 5 s the 20 Hz filters act at 13 Hz. At 31 s the estimate is within 0.2 % of
+#: 400 Hz (docs/ardusub.md section 9).
+INS_CONVERGED_S = 31.0
 _ATT_MASK = 1 | 2 | 4 | 64  # SET_ATTITUDE_TARGET: body rates and throttle ignored (ALT_HOLD keeps the depth)
 _DEPTH_MASK = 1 | 2 | 8 | 16 | 32 | 64 | 128 | 256 | 1024 | 2048  # SET_POSITION_TARGET_GLOBAL_INT: z only
 _POS_MASK = 8 | 16 | 32 | 64 | 128 | 256 | 2048  # SET_POSITION_TARGET_LOCAL_NED: position and yaw
@@ -97,10 +101,8 @@ class SitlConfig:
     depth_m : float
         How deep the episodes fly, m (> 0): the plant's origin is this far below the surface
         ArduSub booted at (its depth sensor calibrates there), clear of its surface logic. SITL
-        keeps the vehicle's altitude in whole centimetres (truncated), so the simulated position
-        ArduSub reads moves in 1 cm steps; the default puts the origin in the middle of a step
-        (10.005 m), and the depth ArduSub reads errs by at most 5 mm either way, not by up to 1 cm
-        one way as at 10.000 m (docs/results/ardusub-0.8.2.md section 4).
+        keeps the altitude in whole centimetres (truncated); the default puts the origin in the
+        middle of one, so the depth ArduSub reads errs by at most 5 mm (docs/ardusub.md section 9).
     """
 
     binary: str | os.PathLike[str]
@@ -194,7 +196,8 @@ class SitlSession:
                 f"ArduSub SITL sent no heartbeat in {self.config.boot_timeout_s:g} s; log {self._dir / 'sitl.log'}"
             )
         self.set_parameters(values)
-        self.wait_sim(2.0)  # the depth sensor's ground calibration at the surface
+        # the depth sensor's ground calibration at the surface (2 s), and the IMU filters' sample rate
+        self.wait_sim(max(2.0, INS_CONVERGED_S - self.bridge.time_s))
         # then the episodes fly deep, clear of ArduSub's surface logic (its targets stay below SURFACE_DEPTH)
         self.bridge.config = replace(self.bridge.config, depth_offset_m=self.config.depth_m)
 
@@ -243,13 +246,20 @@ class SitlSession:
             self._events.append((t_s, action))
 
     def wait_sim(self, seconds: float) -> None:
-        """Block until the simulation clock has advanced ``seconds`` s."""
+        """Block until the simulation clock has advanced ``seconds`` s, reading SITL's MAVLink meanwhile."""
         end = self.bridge.time_s + seconds
         limit = time.monotonic() + 30.0 + 5.0 * seconds / self.config.speedup
         while self.bridge.time_s < end:
-            if time.monotonic() > limit or (self._proc is not None and self._proc.poll() is not None):
-                raise RuntimeError("ArduSub SITL stopped advancing the simulation")
-            time.sleep(0.002)
+            self._keep_up(limit)
+
+    def _keep_up(self, limit: float) -> None:
+        """Wait 2 ms for the simulation, SITL's unread MAVLink dropped first: SITL stops its clock while its
+        MAVLink output queue holds over 1 KiB (``SITL_State::wait_clock``). RuntimeError past ``limit`` (monotonic s)."""
+        if time.monotonic() > limit or (self._proc is not None and self._proc.poll() is not None):
+            raise RuntimeError("ArduSub SITL stopped advancing the simulation")
+        if self.mav is not None:
+            self._drain()
+        time.sleep(0.002)
 
     # ------------------------------------------------------------------ MAVLink
     def set_parameters(self, values: Mapping[str, float], timeout_s: float = 10.0) -> None:
@@ -410,9 +420,7 @@ class SitlSession:
         self._release()
         end = time.monotonic() + 30.0 + 5.0 * cap_s / self.config.speedup
         while state["done"] is None and self.bridge.time_s - t0 < cap_s:
-            if time.monotonic() > end or (self._proc is not None and self._proc.poll() is not None):
-                raise RuntimeError("ArduSub SITL stopped advancing the simulation")
-            time.sleep(0.002)
+            self._keep_up(end)
         tr = self._finish()
         n = min(len(refs), tr.time_s.size)
         t = np.concatenate([[0.0], tr.time_s[:n] - t0])

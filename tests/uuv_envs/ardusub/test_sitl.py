@@ -7,6 +7,8 @@ they are marked ``sitl`` and ``slow``.
 from __future__ import annotations
 
 import os
+import shutil
+import time
 from pathlib import Path
 
 import gymnasium as gym
@@ -15,7 +17,7 @@ import pytest
 
 import uuv_envs  # noqa: F401
 from uuv_envs.ardusub.parm import read_parm
-from uuv_envs.ardusub.sitl import SitlConfig, measured_outputs, path_log_cost, step_iae
+from uuv_envs.ardusub.sitl import INS_CONVERGED_S, SitlConfig, measured_outputs, path_log_cost, step_iae
 from uuv_envs.ardusub.space import TUNED
 from uuv_envs.kernel.packing import pack_plant
 
@@ -115,12 +117,62 @@ def test_config_refuses_a_missing_binary(tmp_path):
         SitlConfig(binary=tmp_path / "no-such-ardusub")
 
 
+def _imu_rate_estimate(t_s: float, registered_hz: float = 1000.0, sampled_hz: float = 400.0) -> float:
+    """ArduPilot's estimate of an IMU's sample rate ``t_s`` after boot, disarmed, while it converges.
+
+    AP_InertialSensor_Backend::_update_sensor_rate (ArduPilot 90700977c5): once per window of just over a second,
+    the observed rate, constrained to 0.5-2 times the estimate, is blended in with weight 0.2; the estimate starts at
+    the registered rate, and the backend designs its low-pass filters for it until HAL_INS_CONVERGANCE_MS (30 s).
+    """
+    rate = registered_hz
+    for _ in range(int(min(t_s, 30.0))):
+        rate = 0.8 * rate + 0.2 * min(max(sampled_hz, 0.5 * rate), 2.0 * rate)
+    return rate
+
+
+def test_the_first_arming_waits_for_the_imu_filters_to_be_designed_for_the_sample_rate():
+    # SITL registers its IMU at 1000 Hz and samples it at 400 (once per physics frame); a 20 Hz filter designed for
+    # the estimate acts at 20 * 400 / estimate Hz. Armed at 5 s (the old session) it acted at about 13 Hz.
+    assert 20.0 * 400.0 / _imu_rate_estimate(5.0) == pytest.approx(13.1, abs=0.1)
+    assert INS_CONVERGED_S > 30.0  # past the last window in which the filters are designed
+    assert _imu_rate_estimate(INS_CONVERGED_S) == pytest.approx(400.0, rel=0.002)
+
+
+class _UnreadLink:
+    """A MAVLink connection with ``n`` messages nobody has read."""
+
+    def __init__(self, n: int) -> None:
+        self.unread = n
+
+    def recv_match(self, **_: object) -> object | None:
+        if self.unread == 0:
+            return None
+        self.unread -= 1
+        return object()
+
+
+def test_waiting_for_the_simulation_reads_sitls_mavlink_and_gives_up_past_its_limit():
+    """SITL stops its clock while its MAVLink output queue is full, so a session reads it whenever it waits."""
+    pytest.importorskip("pymavlink")
+    from uuv_envs.ardusub.sitl import SitlSession
+
+    session = SitlSession(SitlConfig(binary=shutil.which("true")))
+    try:
+        session.mav = _UnreadLink(5)
+        session._keep_up(time.monotonic() + 10.0)
+        assert session.mav.unread == 0
+        with pytest.raises(RuntimeError, match="stopped advancing the simulation"):
+            session._keep_up(time.monotonic() - 1.0)
+    finally:
+        session.close()
+
+
 @pytest.mark.slow
 @pytest.mark.sitl
 @pytest.mark.skipif(SITL_BINARY is None, reason="set UUV_ARDUSUB_SITL to an ardusub SITL binary")
 def test_depth_step_of_the_defaults_in_sitl_matches_the_emulation():
-    # measured (docs/results/ardusub-0.8.md section 2): SITL 36.26 and 36.25 in two flights, the emulation 36.85,
-    # 1.6 % apart, the two SITL flights 0.03 % apart; 5 % is three times the measured difference
+    # measured (docs/results/ardusub-0.8.3.md section 2): SITL 36.856-36.857 in three flights, the emulation 36.847,
+    # 0.03 % apart (0.8.2: 36.857-36.858); 1 % is the SITL check's least cost margin (ardusub_check.COST_FLOOR)
     pytest.importorskip("pymavlink")
     from uuv_envs.ardusub.sitl import SitlSession
 
@@ -129,7 +181,7 @@ def test_depth_step_of_the_defaults_in_sitl_matches_the_emulation():
     emulated = -env.step(env.base_gains[env.slots])[1]
     with SitlSession(SitlConfig(binary=SITL_BINARY, speedup=10.0)) as session:
         flight = session.fly_step("z", env.task.amplitude, {})
-    assert flight.cost == pytest.approx(emulated, rel=0.05)
+    assert flight.cost == pytest.approx(emulated, rel=0.01)
 
 
 #: A tuned set of the 0.8.1 grid (ardusub-staged, TPE, seed 2: the best closing square), as exported, whose x step
