@@ -86,8 +86,8 @@ TUNED_SET = read_parm(Path(__file__).parents[1] / "data" / "ardusub-tuned-0.8.1.
 def test_a_tuned_attitude_step_in_sitl_costs_what_the_emulation_in_sitls_conditions_spans(dof):
     """The check's tolerance (docs/results/ardusub-0.8.3.md section 2): SITL's cost of a step lies within the costs
     of the emulation, exact and flown in SITL's conditions (its position, its setpoint a loop late, its sensor noise),
-    widened by SITL's own spread. Measured on this set: three fresh flights each within 0.4 % of one another (roll
-    5.784-5.789, pitch 2.909-2.920, yaw 15.949-15.961; the emulation 5.624-5.797, 2.911-3.021, 15.939-16.041); the
+    widened by SITL's own spread. Measured on this set: three fresh flights each within 0.7 % of one another (roll
+    5.796-5.815, pitch 2.998-3.018, yaw 15.957-15.958; the emulation 5.624-5.797, 2.911-3.021, 15.939-16.041); the
     margin here is 1.5 % of the cost."""
     pytest.importorskip("pymavlink")
     from uuv_envs.ardusub.sitl import SitlConfig, SitlSession

@@ -48,11 +48,8 @@ __all__ = [
 #: What a session sets besides the controller parameters: the vectored 8-thruster frame with every
 #: motor on its channel (SITL's sub.parm puts a camera mount on channel 8), one physics frame per
 #: 400 Hz loop, the simulator's exact attitude and position instead of the EKF (the emulation reads
-#: the true state), the depth sensor, an exactly calibrated accelerometer, and no arming checks or
-#: failsafes (no pilot, no ground station). SITL's own defaults "calibrate" both simulated
-#: accelerometers with an offset of 0.001 m/s^2 and a scale of 1.001, which the INS applies to the
-#: exact specific force the bridge sends: at rest the vertical acceleration then reads 1.1 cm/s^2 up,
-#: and depth hold's acceleration PID integrates it (docs/results/ardusub-0.8.2.md section 4).
+#: the true state), the depth sensor, an exactly calibrated accelerometer (SITL's defaults bias it by
+#: 1.1 cm/s^2), and no arming checks or failsafes (docs/ardusub.md section 9).
 SESSION_PARAMETERS: dict[str, float] = {
     "FRAME_CONFIG": 2, "SERVO8_FUNCTION": 40, "SIM_RATE_HZ": 400, "SCHED_LOOP_RATE": 400, "AHRS_EKF_TYPE": 10,
     "BARO_EXT_BUS": 1, "SIM_BARO_RND": 0, "ARMING_CHECK": 0, "FS_GCS_ENABLE": 0, "FS_PILOT_INPUT": 0,
@@ -61,10 +58,8 @@ SESSION_PARAMETERS: dict[str, float] = {
     **{f"INS_ACC{i}{kind}_{axis}": value for i in ("", "2") for kind, value in (("OFFS", 0.0), ("SCAL", 1.0))
        for axis in "XYZ"},
 }
-#: SITL's home: its default place at sea level. SITL's depth sensor reads water pressure from the
-#: altitude above sea level, so a home above it (SITL's default is 584 m) puts a submerged vehicle
-#: hundreds of metres in the air at a negative pressure, and ArduSub's surface logic then pushes the
-#: depth target 10 cm below wherever the vehicle is.
+#: SITL's home at sea level: its depth sensor reads water pressure from the altitude above sea level, and at
+#: SITL's default 584 m a submerged vehicle reads a negative pressure (ArduSub's surface logic then acts).
 HOME = "-35.363262,149.165237,0,0"
 _ALT_HOLD, _GUIDED, _MANUAL = 2, 4, 19  # ArduSub's mode numbers
 #: Simulated time an episode's vehicle waits disarmed in depth hold before arming, s: AC_PosControl
@@ -72,9 +67,9 @@ _ALT_HOLD, _GUIDED, _MANUAL = 2, 4, 19  # ArduSub's mode numbers
 RELAX_S = 1.0
 #: How deep SITL episodes fly by default, m: mid-centimetre (SitlConfig.depth_m).
 DEPTH_M = 10.005
-#: Simulated time after boot before a session's first arming, s: ArduPilot designs its IMU low-pass filters
-#: for the sample rate it estimates while disarmed in the first 30 s after boot; SITL registers 1000 Hz and
-#: samples at 400, and armed at 5 s the 20 Hz filters act at 13 Hz. At 31 s the estimate is within 0.2 % of
+#: Simulated time after boot before a session's first arming, s: ArduPilot designs its gyro filters for the
+#: sample rate it estimates while disarmed in the first 30 s after boot (its accelerometer filter once, for
+#: the registered rate); SITL registers 1000 Hz and samples at 400. At 31 s the estimate is within 0.2 % of
 #: 400 Hz (docs/ardusub.md section 9).
 INS_CONVERGED_S = 31.0
 _ATT_MASK = 1 | 2 | 4 | 64  # SET_ATTITUDE_TARGET: body rates and throttle ignored (ALT_HOLD keeps the depth)
@@ -198,6 +193,11 @@ class SitlSession:
         self.set_parameters(values)
         # the depth sensor's ground calibration at the surface (2 s), and the IMU filters' sample rate
         self.wait_sim(max(2.0, INS_CONVERGED_S - self.bridge.time_s))
+        # the accelerometer's filter is redesigned only when INS_ACCEL_FILTER changes: changed and back, for 400 Hz
+        hz = float(values.get("INS_ACCEL_FILTER", 20.0))
+        self.set_parameters({"INS_ACCEL_FILTER": hz + 1.0})
+        self.wait_sim(0.01)
+        self.set_parameters({"INS_ACCEL_FILTER": hz})
         # then the episodes fly deep, clear of ArduSub's surface logic (its targets stay below SURFACE_DEPTH)
         self.bridge.config = replace(self.bridge.config, depth_offset_m=self.config.depth_m)
 

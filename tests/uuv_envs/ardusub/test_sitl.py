@@ -171,7 +171,7 @@ def test_waiting_for_the_simulation_reads_sitls_mavlink_and_gives_up_past_its_li
 @pytest.mark.sitl
 @pytest.mark.skipif(SITL_BINARY is None, reason="set UUV_ARDUSUB_SITL to an ardusub SITL binary")
 def test_depth_step_of_the_defaults_in_sitl_matches_the_emulation():
-    # measured (docs/results/ardusub-0.8.3.md section 2): SITL 36.856-36.857 in three flights, the emulation 36.847,
+    # measured (docs/results/ardusub-0.8.3.md section 2): SITL 36.85 in three flights, the emulation 36.847, under
     # 0.03 % apart (0.8.2: 36.857-36.858); 1 % is the SITL check's least cost margin (ardusub_check.COST_FLOOR)
     pytest.importorskip("pymavlink")
     from uuv_envs.ardusub.sitl import SitlSession
