@@ -135,19 +135,18 @@ def replay(flight, dof: str, amplitude: float, values: dict[str, float], delays:
     def differential(m: np.ndarray) -> np.ndarray:
         return np.hstack([m[:, g] - m[:, g].mean(axis=1, keepdims=True) for g in (slice(0, 4), slice(4, 8))])
 
-    by_delay = {}
-    for delay in delays:
-        st, cmd, mix, dx, tau = np.zeros(AS_SIZE), np.zeros(8), np.zeros(8), np.zeros(13), np.zeros(6)
-        emu = []
-        for k in range(len(flight.t_s) - 1):
-            x = flight.states[k]
-            generalised_force(p, x[13:], tau)
-            vehicle_derivatives(x, p, tau, dx)
-            ref = np.zeros(6)
+    frames = len(flight.t_s) - 1
+    states = {d: np.zeros(AS_SIZE) for d in delays}  # one controller per delay, all fed the same frames
+    by_delay = {d: np.zeros((frames, 8)) for d in delays}
+    cmd, mix, dx, tau, ref = np.zeros(8), np.zeros(8), np.zeros(13), np.zeros(6), np.zeros(6)
+    for k in range(frames):
+        x = flight.states[k]
+        generalised_force(p, x[13:], tau)
+        vehicle_derivatives(x, p, tau, dx)
+        for delay, st in states.items():
             ref[idx] = amplitude if k >= k0 + delay else 0.0
             ardusub_sample(x, dx, st, a, ref, cmd, 8, mix)
-            emu.append(st[AS_PWM : AS_PWM + 8].copy())
-        by_delay[delay] = np.array(emu)
+            by_delay[delay][k] = st[AS_PWM : AS_PWM + 8]
     residual = {d: float(np.abs(differential(s) - differential(e))[k0:k1].mean()) for d, e in by_delay.items()}
     best = min(residual, key=residual.get)
     e = by_delay[best]

@@ -194,7 +194,7 @@ class SitlSession:
         # the depth sensor's ground calibration at the surface (2 s), and the IMU filters' sample rate
         self.wait_sim(max(2.0, INS_CONVERGED_S - self.bridge.time_s))
         # the accelerometer's filter is redesigned only when INS_ACCEL_FILTER changes: changed and back, for 400 Hz
-        hz = float(values.get("INS_ACCEL_FILTER", 20.0))
+        hz = float(values.get("INS_ACCEL_FILTER", parameter("INS_ACCEL_FILTER").default))
         self.set_parameters({"INS_ACCEL_FILTER": hz + 1.0})
         self.wait_sim(0.01)
         self.set_parameters({"INS_ACCEL_FILTER": hz})

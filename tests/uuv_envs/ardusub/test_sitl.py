@@ -122,7 +122,7 @@ def _imu_rate_estimate(t_s: float, registered_hz: float = 1000.0, sampled_hz: fl
 
     AP_InertialSensor_Backend::_update_sensor_rate (ArduPilot 90700977c5): once per window of just over a second,
     the observed rate, constrained to 0.5-2 times the estimate, is blended in with weight 0.2; the estimate starts at
-    the registered rate, and the backend designs its low-pass filters for it until HAL_INS_CONVERGANCE_MS (30 s).
+    the registered rate, and the backend designs its gyro filter for it until HAL_INS_CONVERGANCE_MS (30 s).
     """
     rate = registered_hz
     for _ in range(int(min(t_s, 30.0))):
