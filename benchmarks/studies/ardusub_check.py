@@ -1,4 +1,4 @@
-"""ArduSub's tuned parameters against its defaults, in the emulation and in ArduSub's own SITL (docs/results/ardusub-0.8.3.md).
+"""ArduSub's tuned parameters against its defaults, in the emulation and in ArduSub's own SITL (docs/results/ardusub-0.8.4.md).
 
 Run ``python -m benchmarks.studies.ardusub_check --records <grid folder> [--binary <ardusub SITL>] --out <file.json>``
 after ``uuv-bench --plans ardusub-staged --optimizers bo,tpe,cmaes --seeds 10``. It
@@ -249,9 +249,12 @@ def emulated_in_sitl_conditions(dof: str, amplitude: float, values: dict[str, fl
     return step_iae(np.arange(frames + 1) / hz, y[:, idx], amplitude, env.task.t_step_s), y
 
 
+#: How many realisations of SITL's sensor noise the tolerance spans: if the noise were the only difference, a
+#: SITL flight's own realisation would lie beyond the farthest of them with probability 1/(n + 1), 9 %.
+NOISE_REALISATIONS = 10
 #: The variants of the emulation in SITL's conditions whose spread is the tolerance of the SITL check: SITL's
-#: position always, its setpoint on time or one loop late, without and with its sensor noise.
-SITL_VARIANTS = tuple((delay, seed) for delay in (0, 1) for seed in (None, 0))
+#: position always, its setpoint on time or one loop late, without its sensor noise and with each realisation.
+SITL_VARIANTS = tuple((delay, seed) for delay in (0, 1) for seed in (None, *range(NOISE_REALISATIONS)))
 #: The least margin on a step cost's range in the SITL check: 1 % of the cost, above the largest spread between
 #: three fresh SITL flights of a settled step measured in 0.8.1 and 0.8.2 (0.7 %).
 COST_FLOOR = 0.01
@@ -329,7 +332,7 @@ def fly_sitl(binary: str, sets: dict[str, dict[str, float]], repeats: int, speed
             tolerance = band["radius"] + spread
             devs = [deviation(y, band["exact"], dof)["transient_max"] for y in trails[dof]]
             costs[f"{dof}_tolerance"] = {
-                "variants": [{"setpoint_delay_frames": d, "imu_noise": s is not None, "cost": c}
+                "variants": [{"setpoint_delay_frames": d, "imu_noise_seed": s, "cost": c}
                              for (d, s), c in zip(SITL_VARIANTS, band["costs"])],
                 "cost_low": band["low"], "cost_high": band["high"], "cost_margin": cost_margin,
                 "costs_within": [band["low"] - cost_margin <= c <= band["high"] + cost_margin for c in flown],

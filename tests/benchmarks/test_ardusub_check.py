@@ -84,10 +84,10 @@ TUNED_SET = read_parm(Path(__file__).parents[1] / "data" / "ardusub-tuned-0.8.1.
 @pytest.mark.skipif(SITL_BINARY is None, reason="set UUV_ARDUSUB_SITL to an ardusub SITL binary")
 @pytest.mark.parametrize("dof", ["roll", "pitch", "yaw"])
 def test_a_tuned_attitude_step_in_sitl_costs_what_the_emulation_in_sitls_conditions_spans(dof):
-    """The check's tolerance (docs/results/ardusub-0.8.3.md section 2): SITL's cost of a step lies within the costs
+    """The check's tolerance (docs/results/ardusub-0.8.4.md section 2): SITL's cost of a step lies within the costs
     of the emulation, exact and flown in SITL's conditions (its position, its setpoint a loop late, its sensor noise),
-    widened by SITL's own spread. Measured on this set: three fresh flights each within 0.7 % of one another (roll
-    5.796-5.815, pitch 2.998-3.018, yaw 15.957-15.958; the emulation 5.624-5.797, 2.911-3.021, 15.939-16.041); the
+    widened by SITL's own spread. Measured on this set: three fresh flights each within 0.6 % of one another (roll
+    5.816-5.830, pitch 2.943-2.961, yaw 15.943-15.977; the emulation 5.624-5.837, 2.911-3.021, 15.938-16.073); the
     margin here is 1.5 % of the cost."""
     pytest.importorskip("pymavlink")
     from uuv_envs.ardusub.sitl import SitlConfig, SitlSession
@@ -98,3 +98,28 @@ def test_a_tuned_attitude_step_in_sitl_costs_what_the_emulation_in_sitls_conditi
         cost = session.fly_step(dof, 5.0, TUNED_SET).cost
     margin = 0.015 * cost
     assert band["low"] - margin <= cost <= band["high"] + margin, (cost, band["costs"])
+
+
+@pytest.mark.slow
+@pytest.mark.sitl
+@pytest.mark.skipif(SITL_BINARY is None, reason="set UUV_ARDUSUB_SITL to an ardusub SITL binary")
+@pytest.mark.parametrize("dof", ["pitch", "yaw"])
+def test_the_defaults_attitude_step_in_sitl_follows_the_emulation_within_the_derived_tolerance(dof):
+    """The must-show of the SITL check (docs/results/ardusub-0.8.4.md section 2) on the defaults' settled steps.
+
+    SITL's stepped output over the transient lies within the radius of the emulation's variants in SITL's
+    conditions; a margin of 0.01 deg stands for SITL's spread between fresh flights (measured 0.004 deg on pitch,
+    under 0.001 deg on yaw). Measured: yaw 0.024 deg from the emulation against a radius of 0.034 deg (with SITL's
+    gyro drift on, 0.056 deg), pitch 1.999-2.000 deg against 2.023 deg. The defaults' roll limit-cycles (SITL
+    against itself 0.37 deg) and is left to the check.
+    """
+    pytest.importorskip("pymavlink")
+    from benchmarks.studies.ardusub_check import deviation
+    from uuv_envs.ardusub.sitl import SitlConfig, SitlSession
+
+    config = SitlConfig(binary=SITL_BINARY, speedup=10.0)
+    band = sitl_band(dof, 5.0, {}, config.depth_m)
+    with SitlSession(config) as session:
+        flight = session.fly_step(dof, 5.0, {})
+    distance = deviation(flight.outputs, band["exact"], dof)["transient_max"]
+    assert distance <= band["radius"] + 0.01, (distance, band["radius"])

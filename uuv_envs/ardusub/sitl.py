@@ -40,19 +40,18 @@ from uuv_envs.kernel.kinematics import outputs
 from uuv_envs.kernel.packing import pack_plant
 from uuv_envs.validation import check_choice, check_real
 
-__all__ = [
-    "HOME", "DEPTH_M", "INS_CONVERGED_S", "SESSION_PARAMETERS", "SitlConfig", "SitlSession", "SitlFlight", "step_iae",
-    "path_log_cost", "measured_outputs",
-]
+__all__ = ["HOME", "DEPTH_M", "INS_CONVERGED_S", "SESSION_PARAMETERS", "SitlConfig", "SitlSession", "SitlFlight",
+           "step_iae", "path_log_cost", "measured_outputs"]
 
 #: What a session sets besides the controller parameters: the vectored 8-thruster frame with every
 #: motor on its channel (SITL's sub.parm puts a camera mount on channel 8), one physics frame per
 #: 400 Hz loop, the simulator's exact attitude and position instead of the EKF (the emulation reads
 #: the true state), the depth sensor, an exactly calibrated accelerometer (SITL's defaults bias it by
-#: 1.1 cm/s^2), and no arming checks or failsafes (docs/ardusub.md section 9).
+#: 1.1 cm/s^2), no simulated gyro drift (SIM_DRIFT_SPEED: 0.05 deg/s more each minute after boot, on all
+#: three axes), and no arming checks or failsafes (docs/ardusub.md section 9).
 SESSION_PARAMETERS: dict[str, float] = {
     "FRAME_CONFIG": 2, "SERVO8_FUNCTION": 40, "SIM_RATE_HZ": 400, "SCHED_LOOP_RATE": 400, "AHRS_EKF_TYPE": 10,
-    "BARO_EXT_BUS": 1, "SIM_BARO_RND": 0, "ARMING_CHECK": 0, "FS_GCS_ENABLE": 0, "FS_PILOT_INPUT": 0,
+    "BARO_EXT_BUS": 1, "SIM_BARO_RND": 0, "SIM_DRIFT_SPEED": 0, "ARMING_CHECK": 0, "FS_GCS_ENABLE": 0, "FS_PILOT_INPUT": 0,
     "FS_LEAK_ENABLE": 0, "FS_EKF_ACTION": 0, "FS_CRASH_CHECK": 0, "FS_PRESS_ENABLE": 0, "FS_TEMP_ENABLE": 0,
     "LOG_DISARMED": 0, "LOG_BACKEND_TYPE": 0,
     **{f"INS_ACC{i}{kind}_{axis}": value for i in ("", "2") for kind, value in (("OFFS", 0.0), ("SCAL", 1.0))
