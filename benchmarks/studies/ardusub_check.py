@@ -227,16 +227,18 @@ def emulated_in_sitl_conditions(dof: str, amplitude: float, values: dict[str, fl
     target_offset_m = 0.0
     if depth_m is not None and dof in ("x", "y", "z"):
         target_offset_m = depth_m - math.floor(depth_m * 100.0) / 100.0
-    states = [x.copy()]
+    states = np.empty((frames + 1, x.size))
+    states[0] = x
+    # what the controllers read: the state itself, or a buffer SITL's position and noise are written into
+    seen = x if depth_m is None and rng is None else np.empty_like(x)
     for k in range(frames):
         generalised_force(p, x[13:], tau)
         vehicle_derivatives(x, p, tau, dx)
         if (k - setpoint_delay_frames) / hz >= env.task.t_step_s - 1e-9:
             ref[idx] = amplitude
             ref[2] = (amplitude if dof == "z" else 0.0) + target_offset_m
-        seen = x
-        if depth_m is not None or rng is not None:
-            seen = x.copy()
+        if seen is not x:
+            seen[:] = x
         if depth_m is not None:
             seen[0:3] = sitl_position(x[0], x[1], x[2], depth_m)
         if rng is not None:  # body rates (x[10:13]) and body accelerations (dx[7:10]) as the IMU reads them
@@ -244,8 +246,8 @@ def emulated_in_sitl_conditions(dof: str, amplitude: float, values: dict[str, fl
             dx[7:10] += ACCEL_NOISE_MSS * rng.uniform(-1.0, 1.0, 3)
         ardusub_sample(seen, dx, st, a, ref, cmd, n_thr, mix)
         advance(x, p, cmd, 1.0 / hz, DEFAULT_DT, GRAVITY_MSS, out)
-        states.append(x.copy())
-    y = measured_outputs(np.array(states), p)
+        states[k + 1] = x
+    y = measured_outputs(states, p)
     return step_iae(np.arange(frames + 1) / hz, y[:, idx], amplitude, env.task.t_step_s), y
 
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import uuv_envs  # noqa: F401  (registers the environments)
-from benchmarks.studies.ardusub_check import LATLON_TO_M, emulated_in_sitl_conditions, sitl_band, sitl_position
+from benchmarks.studies.ardusub_check import LATLON_TO_M, deviation, emulated_in_sitl_conditions, sitl_band, sitl_position
 from uuv_envs.ardusub.parm import read_parm
 
 EAST = LATLON_TO_M * math.cos(math.radians(-35.363262))  # a 1e-7 degree step of longitude at SITL's home
@@ -114,7 +114,6 @@ def test_the_defaults_attitude_step_in_sitl_follows_the_emulation_within_the_der
     against itself 0.37 deg) and is left to the check.
     """
     pytest.importorskip("pymavlink")
-    from benchmarks.studies.ardusub_check import deviation
     from uuv_envs.ardusub.sitl import SitlConfig, SitlSession
 
     config = SitlConfig(binary=SITL_BINARY, speedup=10.0)
